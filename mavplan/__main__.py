@@ -1,0 +1,5 @@
+import sys
+
+from mavplan.cli import main
+
+sys.exit(main())

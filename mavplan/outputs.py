@@ -1,0 +1,45 @@
+"""Writing output files atomically, never overwriting what the user had unless asked to."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+from mavplan.errors import InputError
+
+
+def check_writable(path: str | Path, force: bool) -> Path:
+    """Refuse early (before long work) an output that exists without ``force`` or whose folder is missing."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, not an output file")
+    if path.exists() and not force:
+        raise InputError(f"{path}: already exists; pass --force to overwrite it")
+    if not path.parent.is_dir() and str(path.parent) != "":
+        raise InputError(f"{path}: folder {path.parent} does not exist")
+    return path
+
+
+def write_atomic(path: str | Path, data: str | bytes, force: bool = False) -> None:
+    """Write ``data`` to ``path`` via a temporary file in the same folder and an atomic rename.
+
+    A crash or error never leaves a half-written file, and an existing file is replaced only with ``force``.
+    """
+    path = check_writable(path, force)
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(raw)
+            f.flush()
+            os.fsync(f.fileno())
+        if not force and path.exists():
+            raise InputError(f"{path}: appeared while writing; pass --force to overwrite it")
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise

@@ -1,0 +1,304 @@
+"""Scenario files: ``Box``, ``Vehicle``, ``Scenario`` in SI units, loaded from TOML and validated.
+
+A scenario is everything the planner needs: the geodetic origin of the local ENU frame (x east, y north,
+z up, metres), the vehicle's limits, the start state, the goal, the planner settings and the obstacles
+(axis-aligned boxes).  ``load_scenario`` reads a file; ``scenario_from_dict`` checks a parsed mapping
+(it is also how a saved ``plan.json`` carries its scenario).  Every problem raises ``InputError`` with a
+one-line message naming the file and the field.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mavplan.errors import InputError
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned box obstacle in ENU metres; ``min_m < max_m`` on every axis."""
+
+    min_m: Vec3
+    max_m: Vec3
+    name: str = ""
+
+    def inflated(self, margin_m: float) -> "Box":
+        """The same box grown by ``margin_m`` on every side."""
+        return Box(
+            tuple(v - margin_m for v in self.min_m),  # type: ignore[arg-type]
+            tuple(v + margin_m for v in self.max_m),  # type: ignore[arg-type]
+            self.name,
+        )
+
+    def contains(self, p: Vec3, tol_m: float = 0.0) -> bool:
+        """True when ``p`` is strictly inside the box shrunk by ``tol_m``."""
+        return all(lo + tol_m < c < hi - tol_m for lo, c, hi in zip(self.min_m, p, self.max_m))
+
+
+@dataclass(frozen=True)
+class Origin:
+    """Geodetic origin of the ENU frame: the mission's home (WGS84, altitude above mean sea level)."""
+
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Vehicle limits: per-axis speed bound and per-axis acceleration bounds."""
+
+    v_max_m_s: float
+    a_max_m_s2: Vec3
+
+
+@dataclass(frozen=True)
+class Planner:
+    """Planner settings.
+
+    ``n_steps`` is ``round(horizon_s / dt_s)``; the planned horizon is ``n_steps * dt_s``.
+    ``floor_z_m`` is the lowest allowed height (``None``: no floor), ``ceiling_z_m`` the highest.
+    ``predict_initial_state`` applies the paper's eq. (5): the state at step 0 is the known state
+    propagated by one step ``dt_s`` at constant velocity.
+    """
+
+    horizon_s: float
+    dt_s: float
+    safety_margin_m: float
+    floor_z_m: float | None = 0.0
+    ceiling_z_m: float | None = None
+    predict_initial_state: bool = False
+
+    @property
+    def n_steps(self) -> int:
+        return max(1, round(self.horizon_s / self.dt_s))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole planning problem in the ENU frame about ``origin``."""
+
+    name: str
+    origin: Origin
+    vehicle: Vehicle
+    start_pos_m: Vec3
+    start_vel_m_s: Vec3
+    goal_pos_m: Vec3
+    planner: Planner
+    obstacles: tuple[Box, ...] = field(default_factory=tuple)
+    source: str = "<scenario>"
+
+    @property
+    def inflated_obstacles(self) -> tuple[Box, ...]:
+        return tuple(b.inflated(self.planner.safety_margin_m) for b in self.obstacles)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario as the mapping its TOML file holds (``scenario_from_dict`` reads it back)."""
+        p = self.planner
+        planner: dict[str, Any] = {
+            "horizon_s": p.horizon_s,
+            "dt_s": p.dt_s,
+            "safety_margin_m": p.safety_margin_m,
+            "predict_initial_state": p.predict_initial_state,
+        }
+        planner["floor_z_m"] = p.floor_z_m if p.floor_z_m is not None else "none"
+        if p.ceiling_z_m is not None:
+            planner["ceiling_z_m"] = p.ceiling_z_m
+        return {
+            "name": self.name,
+            "origin": {
+                "lat_deg": self.origin.lat_deg,
+                "lon_deg": self.origin.lon_deg,
+                "alt_amsl_m": self.origin.alt_amsl_m,
+            },
+            "vehicle": {"v_max_m_s": self.vehicle.v_max_m_s, "a_max_m_s2": list(self.vehicle.a_max_m_s2)},
+            "start": {"pos_m": list(self.start_pos_m), "vel_m_s": list(self.start_vel_m_s)},
+            "goal": {"pos_m": list(self.goal_pos_m)},
+            "planner": planner,
+            "obstacles": [
+                {"min_m": list(b.min_m), "max_m": list(b.max_m), **({"name": b.name} if b.name else {})}
+                for b in self.obstacles
+            ],
+        }
+
+
+# ---------------------------------------------------------------------------------------------- loading
+
+_TOP = {"name", "origin", "vehicle", "start", "goal", "planner", "obstacles"}
+_SECTIONS: dict[str, tuple[set[str], set[str]]] = {  # section: (required keys, optional keys)
+    "origin": ({"lat_deg", "lon_deg", "alt_amsl_m"}, set()),
+    "vehicle": ({"v_max_m_s", "a_max_m_s2"}, set()),
+    "start": ({"pos_m", "vel_m_s"}, set()),
+    "goal": ({"pos_m"}, set()),
+    "planner": (
+        {"horizon_s", "dt_s", "safety_margin_m"},
+        {"floor_z_m", "ceiling_z_m", "predict_initial_state"},
+    ),
+}
+_BOX_KEYS = ({"min_m", "max_m"}, {"name"})
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a TOML scenario file; raises ``InputError`` naming the file and field."""
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such scenario file") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a directory, not a scenario file") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: malformed TOML: {exc}") from None
+    return scenario_from_dict(data, source=str(path))
+
+
+class _Checker:
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, where: str, what: str) -> InputError:
+        return InputError(f"{self.source}: {where}: {what}")
+
+    def keys(self, table: Any, where: str, required: set[str], optional: set[str]) -> dict[str, Any]:
+        if not isinstance(table, dict):
+            raise self.fail(where, f"expected a table, got {_typename(table)}")
+        unknown = sorted(set(table) - required - optional)
+        if unknown:
+            raise self.fail(f"{where}.{unknown[0]}" if where else unknown[0], "unknown key (a typo?)")
+        missing = sorted(required - set(table))
+        if missing:
+            raise self.fail(f"{where}.{missing[0]}" if where else missing[0], "missing required key")
+        return table
+
+    def number(self, value: Any, where: str, *, positive: bool = False, nonneg: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(where, f"expected a number, got {_typename(value)}")
+        x = float(value)
+        if not math.isfinite(x):
+            raise self.fail(where, f"must be finite, got {value}")
+        if positive and not x > 0:
+            raise self.fail(where, f"must be > 0, got {value}")
+        if nonneg and x < 0:
+            raise self.fail(where, f"must be >= 0, got {value}")
+        return x
+
+    def vec3(self, value: Any, where: str, *, positive: bool = False) -> Vec3:
+        if not isinstance(value, list):
+            raise self.fail(where, f"expected a list of 3 numbers, got {_typename(value)}")
+        if len(value) != 3:
+            raise self.fail(where, f"expected 3 numbers [x, y, z], got {len(value)}")
+        a, b, c = (self.number(v, f"{where}[{i}]", positive=positive) for i, v in enumerate(value))
+        return (a, b, c)
+
+
+def _typename(value: Any) -> str:
+    return {dict: "a table", list: "a list", str: "a string", bool: "a boolean"}.get(
+        type(value), type(value).__name__
+    )
+
+
+def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
+    """Validate a parsed scenario mapping and build a ``Scenario``; raises ``InputError``."""
+    ck = _Checker(source)
+    top = ck.keys(data, "", _TOP - {"obstacles"}, {"obstacles"})
+    name = top["name"]
+    if not isinstance(name, str) or not name.strip():
+        raise ck.fail("name", "expected a non-empty string")
+    sec = {s: ck.keys(top[s], s, *_SECTIONS[s]) for s in _SECTIONS}
+
+    o = sec["origin"]
+    lat = ck.number(o["lat_deg"], "origin.lat_deg")
+    lon = ck.number(o["lon_deg"], "origin.lon_deg")
+    if not -90.0 <= lat <= 90.0:
+        raise ck.fail("origin.lat_deg", f"latitude must be within [-90, 90], got {lat}")
+    if not -180.0 <= lon <= 180.0:
+        raise ck.fail("origin.lon_deg", f"longitude must be within [-180, 180], got {lon}")
+    if lat == 0.0 and lon == 0.0:
+        raise ck.fail("origin", "lat/lon 0,0 is the 'no position' value of autopilots; give the real home")
+    origin = Origin(lat, lon, ck.number(o["alt_amsl_m"], "origin.alt_amsl_m"))
+
+    v = sec["vehicle"]
+    vehicle = Vehicle(
+        ck.number(v["v_max_m_s"], "vehicle.v_max_m_s", positive=True),
+        ck.vec3(v["a_max_m_s2"], "vehicle.a_max_m_s2", positive=True),
+    )
+
+    p = sec["planner"]
+    floor: float | None = 0.0
+    if "floor_z_m" in p:
+        floor = None if p["floor_z_m"] == "none" else ck.number(p["floor_z_m"], "planner.floor_z_m")
+    ceiling = ck.number(p["ceiling_z_m"], "planner.ceiling_z_m") if "ceiling_z_m" in p else None
+    predict = p.get("predict_initial_state", False)
+    if not isinstance(predict, bool):
+        raise ck.fail("planner.predict_initial_state", f"expected true or false, got {_typename(predict)}")
+    planner = Planner(
+        horizon_s=ck.number(p["horizon_s"], "planner.horizon_s", positive=True),
+        dt_s=ck.number(p["dt_s"], "planner.dt_s", positive=True),
+        safety_margin_m=ck.number(p["safety_margin_m"], "planner.safety_margin_m", nonneg=True),
+        floor_z_m=floor,
+        ceiling_z_m=ceiling,
+        predict_initial_state=predict,
+    )
+    if planner.dt_s > planner.horizon_s:
+        raise ck.fail("planner.dt_s", f"step {planner.dt_s} s is longer than the horizon {planner.horizon_s} s")
+    if planner.n_steps > 2000:
+        raise ck.fail("planner.dt_s", f"{planner.n_steps} steps is too many (at most 2000); use a larger dt_s")
+    if floor is not None and ceiling is not None and ceiling <= floor:
+        raise ck.fail("planner.ceiling_z_m", f"ceiling {ceiling} m must be above the floor {floor} m")
+
+    raw_boxes = top.get("obstacles", [])
+    if not isinstance(raw_boxes, list):
+        raise ck.fail("obstacles", "expected an array of tables [[obstacles]]")
+    boxes = []
+    for i, rb in enumerate(raw_boxes):
+        where = f"obstacles[{i}]"
+        rb = ck.keys(rb, where, *_BOX_KEYS)
+        lo = ck.vec3(rb["min_m"], f"{where}.min_m")
+        hi = ck.vec3(rb["max_m"], f"{where}.max_m")
+        for axis, a, b in zip("xyz", lo, hi):
+            if not a < b:
+                raise ck.fail(where, f"inverted or empty box: min_m {axis}={a} is not below max_m {axis}={b}")
+        bname = rb.get("name", "")
+        if not isinstance(bname, str):
+            raise ck.fail(f"{where}.name", "expected a string")
+        boxes.append(Box(lo, hi, bname))
+
+    s = sec["start"]
+    start_pos = ck.vec3(s["pos_m"], "start.pos_m")
+    start_vel = ck.vec3(s["vel_m_s"], "start.vel_m_s")
+    goal_pos = ck.vec3(sec["goal"]["pos_m"], "goal.pos_m")
+    for axis, vv in zip("xyz", start_vel):
+        if abs(vv) > vehicle.v_max_m_s:
+            raise ck.fail("start.vel_m_s", f"{axis} speed {vv} m/s exceeds vehicle.v_max_m_s {vehicle.v_max_m_s}")
+    for label, pt in (("start.pos_m", start_pos), ("goal.pos_m", goal_pos)):
+        if floor is not None and pt[2] < floor:
+            raise ck.fail(label, f"height {pt[2]} m is below planner.floor_z_m {floor} m")
+        if ceiling is not None and pt[2] > ceiling:
+            raise ck.fail(label, f"height {pt[2]} m is above planner.ceiling_z_m {ceiling} m")
+        for i, b in enumerate(boxes):
+            if b.inflated(planner.safety_margin_m).contains(pt):
+                raise ck.fail(label, f"{list(pt)} is inside obstacles[{i}] grown by the safety margin")
+
+    return Scenario(
+        name=name.strip(),
+        origin=origin,
+        vehicle=vehicle,
+        start_pos_m=start_pos,
+        start_vel_m_s=start_vel,
+        goal_pos_m=goal_pos,
+        planner=planner,
+        obstacles=tuple(boxes),
+        source=source,
+    )

@@ -1,0 +1,114 @@
+"""The planned trajectory: a frozen record of the MILP's answer, and its JSON form (``plan.json``)."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mavplan.errors import InputError
+from mavplan.scenario import Scenario, scenario_from_dict
+
+FORMAT = "mavplan-plan/1"
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A double-integrator trajectory sampled every ``dt_s``.
+
+    Shapes (N = number of steps): ``t_s`` (N+1,), ``pos_m`` (N+1, 3), ``vel_m_s`` (N+1, 3) and
+    ``acc_m_s2`` (N, 3), the acceleration held constant over step k (from ``t_s[k]`` to ``t_s[k+1]``).
+    ENU metres about the scenario's origin.  ``arrival_step`` is the step at which ``pos_m`` equals the goal.
+    ``objective`` is the MILP's objective value, ``mip_gap`` the relative gap HiGHS proved (0 = optimal).
+    """
+
+    t_s: np.ndarray
+    pos_m: np.ndarray
+    vel_m_s: np.ndarray
+    acc_m_s2: np.ndarray
+    arrival_step: int
+    dt_s: float
+    objective: float
+    mip_gap: float
+    solve_time_s: float
+    status: str
+
+    @property
+    def n_steps(self) -> int:
+        return int(self.acc_m_s2.shape[0])
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "status": self.status,
+            "objective": self.objective,
+            "mip_gap": self.mip_gap if math.isfinite(self.mip_gap) else None,
+            "solve_time_s": self.solve_time_s,
+            "dt_s": self.dt_s,
+            "arrival_step": self.arrival_step,
+            "t_s": self.t_s.tolist(),
+            "pos_m": self.pos_m.tolist(),
+            "vel_m_s": self.vel_m_s.tolist(),
+            "acc_m_s2": self.acc_m_s2.tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any], source: str = "<plan>") -> "Trajectory":
+        try:
+            t = np.asarray(d["t_s"], dtype=float)
+            pos = np.asarray(d["pos_m"], dtype=float)
+            vel = np.asarray(d["vel_m_s"], dtype=float)
+            acc = np.asarray(d["acc_m_s2"], dtype=float)
+            n = acc.shape[0]
+            if t.shape != (n + 1,) or pos.shape != (n + 1, 3) or vel.shape != (n + 1, 3) or acc.shape != (n, 3):
+                raise InputError(f"{source}: trajectory arrays have inconsistent shapes")
+            for name, arr in (("t_s", t), ("pos_m", pos), ("vel_m_s", vel), ("acc_m_s2", acc)):
+                if not np.all(np.isfinite(arr)):
+                    raise InputError(f"{source}: {name} holds a non-finite value")
+            gap = d.get("mip_gap")
+            return cls(
+                t_s=t,
+                pos_m=pos,
+                vel_m_s=vel,
+                acc_m_s2=acc,
+                arrival_step=int(d["arrival_step"]),
+                dt_s=float(d["dt_s"]),
+                objective=float(d["objective"]),
+                mip_gap=float("nan") if gap is None else float(gap),
+                solve_time_s=float(d["solve_time_s"]),
+                status=str(d["status"]),
+            )
+        except KeyError as exc:
+            raise InputError(f"{source}: missing key {exc.args[0]!r}") from None
+        except (TypeError, ValueError) as exc:
+            if isinstance(exc, InputError):
+                raise
+            raise InputError(f"{source}: malformed trajectory: {exc}") from None
+
+
+def plan_to_json(scenario: Scenario, traj: Trajectory) -> str:
+    """The ``plan.json`` text: the trajectory's fields at top level plus the scenario it solves."""
+    doc = {"format": FORMAT, **traj.to_dict(), "scenario": scenario.to_dict()}
+    return json.dumps(doc, indent=1) + "\n"
+
+
+def load_plan(path: str | Path) -> tuple[Scenario, Trajectory]:
+    """Read a ``plan.json`` written by ``mavplan plan --json``; raises ``InputError``."""
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such plan file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot read: {exc}") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise InputError(f"{path}: not a mavplan plan file (format {FORMAT!r} expected)")
+    if "scenario" not in doc:
+        raise InputError(f"{path}: missing key 'scenario'")
+    scenario = scenario_from_dict(doc["scenario"], source=f"{path}: scenario")
+    return scenario, Trajectory.from_dict(doc, source=str(path))

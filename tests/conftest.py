@@ -1,0 +1,32 @@
+"""Shared fixtures: the paper's scenarios and their plans, solved once per test session."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+MISSIONS = ROOT / "missions"
+
+
+@functools.lru_cache(maxsize=None)
+def _paper(n: int):
+    from mavplan.scenario import load_scenario
+    from mavplan.solve import plan
+
+    scenario = load_scenario(MISSIONS / f"paper-{n}.toml")
+    return scenario, plan(scenario, time_limit_s=60.0, quiet=True)
+
+
+@pytest.fixture(params=[1, 2, 3], ids=["paper-1", "paper-2", "paper-3"])
+def paper_plan(request):
+    """(Scenario, Trajectory) for each of the paper's three scenarios (solved once, cached)."""
+    return _paper(request.param)
+
+
+@pytest.fixture
+def paper_plan_of():
+    """Function n -> (Scenario, Trajectory) for paper scenario n (solved once, cached)."""
+    return _paper
