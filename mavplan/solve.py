@@ -1,0 +1,270 @@
+"""Run HiGHS on the MILP of ``mavplan.milp``, map its statuses, and return a verified ``Trajectory``.
+
+``plan(scenario)`` is the one call.  HiGHS runs single-threaded (``threads = 1``) with its log off; progress
+(elapsed, incumbent, bound, gap) goes to stderr about once a second unless ``quiet``.  HiGHS's statuses are
+translated in one table, ``STATUS``.  Every returned plan has passed ``mavplan.verify``; a cut between steps
+adds inter-sample rows for that (step, box) and the model is solved again (at most ``MAX_LAZY_ROUNDS`` times).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from mavplan import milp
+from mavplan.errors import InfeasibleError, MavplanError, NoSolutionError, UnsafePlanError
+from mavplan.scenario import Scenario
+from mavplan.trajectory import Trajectory
+
+MIP_REL_GAP = 1e-4
+"""Relative gap at which HiGHS stops and calls a solution optimal (0.01 %)."""
+THREADS = 1
+MAX_LAZY_ROUNDS = 8
+
+# HiGHS model status name -> what it means for us: "optimal", "feasible" (stopped with a solution),
+# "infeasible", "stopped" (stopped, a solution only if one was found), "error".
+STATUS = {
+    "kOptimal": "optimal",
+    "kInfeasible": "infeasible",
+    "kUnboundedOrInfeasible": "infeasible",
+    "kTimeLimit": "stopped",
+    "kIterationLimit": "stopped",
+    "kSolutionLimit": "stopped",
+    "kInterrupt": "stopped",
+    "kObjectiveBound": "cutoff",
+    "kObjectiveTarget": "stopped",
+    "kUnbounded": "error",
+    "kNotset": "error",
+    "kLoadError": "error",
+    "kModelError": "error",
+    "kPresolveError": "error",
+    "kSolveError": "error",
+    "kPostsolveError": "error",
+    "kModelEmpty": "error",
+    "kMemoryLimit": "error",
+    "kUnknown": "stopped",
+}
+
+
+@dataclass
+class RunResult:
+    """One HiGHS run: our status word, the solution (n_cols,) or None, objective, bound, gap, times."""
+
+    status: str
+    highs_status: str
+    x: np.ndarray | None
+    objective: float
+    bound: float
+    gap: float
+    time_s: float
+    first_feasible_s: float | None
+
+
+class Progress:
+    """Prints elapsed time, incumbent, bound and gap to stderr at most once per ``every_s`` seconds."""
+
+    def __init__(self, quiet: bool, label: str = "", every_s: float = 1.0, t0: float | None = None) -> None:
+        self.quiet = quiet
+        self.label = label
+        self.every_s = every_s
+        self.t0 = time.monotonic() if t0 is None else t0
+        self.last = -math.inf
+
+    def say(self, text: str, force: bool = False) -> None:
+        now = time.monotonic()
+        if self.quiet or (not force and now - self.last < self.every_s):
+            return
+        self.last = now
+        print(f"[{now - self.t0:6.1f} s] {self.label}{text}", file=sys.stderr, flush=True)
+
+
+def run_highs(model: milp.Model, time_limit_s: float, progress: Progress | None = None, *,
+              start: np.ndarray | None = None, cutoff: float | None = None, what: str = "") -> RunResult:
+    """Solve ``model`` with HiGHS (single thread, log off) within ``time_limit_s``; never raises on status."""
+    import highspy
+
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("threads", THREADS)
+    h.setOptionValue("random_seed", 0)
+    h.setOptionValue("mip_rel_gap", MIP_REL_GAP)
+    h.setOptionValue("time_limit", float(max(time_limit_s, 0.01)))
+    if cutoff is not None and math.isfinite(cutoff):
+        h.setOptionValue("objective_bound", float(cutoff))
+    model.to_highs(h)
+    t0 = time.monotonic()
+    first: list[float] = []
+
+    def on_solution(e) -> None:  # noqa: ANN001 - highspy callback event
+        if not first:
+            first.append(time.monotonic() - t0)
+        if progress is not None:
+            progress.say(f"{what}new incumbent {e.data_out.objective_function_value:.4f}", force=True)
+
+    def on_tick(e) -> None:  # noqa: ANN001
+        if progress is not None:
+            d = e.data_out
+            inc = d.mip_primal_bound
+            inc_s = f"{inc:.4f}" if math.isfinite(inc) and abs(inc) < 1e30 else "none"
+            gap = d.mip_gap
+            gap_s = f"{gap:.2%}" if math.isfinite(gap) and abs(gap) < 1e30 else "-"
+            progress.say(f"{what}incumbent {inc_s}, bound {d.mip_dual_bound:.4f}, gap {gap_s}, "
+                         f"nodes {d.mip_node_count}")
+
+    h.cbMipImprovingSolution.subscribe(on_solution)
+    h.cbMipInterrupt.subscribe(on_tick)
+    if start is not None:
+        sol = highspy.HighsSolution()
+        sol.col_value = list(map(float, start))
+        sol.value_valid = True
+        h.setSolution(sol)
+    h.run()
+    elapsed = time.monotonic() - t0
+    ms = h.getModelStatus()
+    name = h.modelStatusToString(ms)
+    key = str(ms).split(".")[-1]
+    ours = STATUS.get(key, "error")
+    info = h.getInfo()
+    x = None
+    if info.primal_solution_status == 2:  # kSolutionStatusFeasible
+        x = np.asarray(h.getSolution().col_value, float)
+    if ours == "optimal" and x is None:
+        ours = "error"
+    if ours == "stopped" and x is not None:
+        ours = "feasible"
+    obj = float(info.objective_function_value) if x is not None else math.inf
+    bound = float(info.mip_dual_bound)
+    gap = float(info.mip_gap) if x is not None else math.inf
+    if ours == "optimal":
+        gap = max(0.0, gap) if math.isfinite(gap) else 0.0
+    if x is not None and not first:
+        first.append(elapsed)
+    h.clearCallbacks() if hasattr(h, "clearCallbacks") else None
+    return RunResult(ours, f"{key} ({name})", x, obj, bound, gap, elapsed, first[0] if first else None)
+
+
+def reachability_check(scenario: Scenario, bounds: milp.StepBounds | None = None) -> tuple[int, ...]:
+    """Steps at which every axis can be on the goal; raises ``InfeasibleError`` naming the axis that cannot.
+
+    Uses the per-axis reachable interval from the start (|a_i| ≤ a_max_i, |v_i| ≤ V_max, floor/ceiling).
+    """
+    sb = milp.forward_bounds(scenario) if bounds is None else bounds
+    goal = np.asarray(scenario.goal_pos_m, float)
+    n = scenario.planner.n_steps
+    ok = (sb.pos_lo_m <= goal + 1e-9) & (sb.pos_hi_m >= goal - 1e-9)  # (N+1, 3)
+    ok[0] = False
+    for i, axis in enumerate("xyz"):
+        if not np.any(ok[:, i]):
+            t = n * scenario.planner.dt_s
+            reach = (sb.pos_lo_m[n, i], sb.pos_hi_m[n, i])
+            raise InfeasibleError(
+                f"{scenario.name}: goal {axis} = {goal[i]} m cannot be reached within the horizon {t:.2f} s "
+                f"(axis {axis} reaches only [{reach[0]:.1f}, {reach[1]:.1f}] m at the end, given "
+                f"a_max {scenario.vehicle.a_max_m_s2[i]} m/s² and V_max {scenario.vehicle.v_max_m_s} m/s)")
+    steps = tuple(int(k) for k in np.nonzero(np.all(ok, axis=1))[0])
+    if not steps:
+        raise InfeasibleError(f"{scenario.name}: no step of the horizon has every axis able to reach the goal "
+                              "at the same time")
+    return steps
+
+
+def to_trajectory(scenario: Scenario, model: milp.Model, res: RunResult, status: str,
+                  solve_time_s: float) -> Trajectory:
+    """The ``Trajectory`` of a solution; the arrival step is the fixed one or the β that is 1."""
+    assert res.x is not None
+    lay = model.layout
+    pos, vel, acc = lay.unpack(res.x)
+    if model.fixed_arrival is not None:
+        arrival = model.fixed_arrival
+    else:
+        arrival = max(lay.beta_steps, key=lambda k: res.x[lay.beta(k)])
+    # snap the tiny LP noise: the arrival step is exactly on the goal, and re-integrate the dynamics from the
+    # start so that pos/vel/acc are exactly consistent
+    pos, vel = integrate(scenario, acc)
+    n = scenario.planner.n_steps
+    dt = scenario.planner.dt_s
+    t = dt * np.arange(n + 1)
+    objective = float(np.sum(np.abs(acc)))
+    return Trajectory(t, pos, vel, acc, int(arrival), dt, objective, float(res.gap), float(solve_time_s), status)
+
+
+def integrate(scenario: Scenario, acc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and velocities (N+1, 3) of the double integrator (eq. 14) from the initial state under ``acc``."""
+    p0, v0 = milp.initial_state(scenario)
+    dt = scenario.planner.dt_s
+    n = acc.shape[0]
+    pos = np.empty((n + 1, 3))
+    vel = np.empty((n + 1, 3))
+    pos[0], vel[0] = p0, v0
+    for k in range(n):
+        pos[k + 1] = pos[k] + dt * vel[k] + 0.5 * dt * dt * acc[k]
+        vel[k + 1] = vel[k] + dt * acc[k]
+    return pos, vel
+
+
+def _raise_for(scenario: Scenario, res: RunResult, time_limit_s: float) -> None:
+    if res.status == "infeasible":
+        raise InfeasibleError(f"{scenario.name}: HiGHS proved the planning problem infeasible "
+                              "(no path avoids the boxes within the limits and horizon)")
+    if res.status in ("stopped", "cutoff"):
+        raise NoSolutionError(f"{scenario.name}: no feasible plan found within the time limit of {time_limit_s:g} s")
+    if res.status == "error":
+        raise MavplanError(f"{scenario.name}: HiGHS failed: {res.highs_status}")
+
+
+def plan(scenario: Scenario, time_limit_s: float = 60.0, formulation: str = "mavplan", quiet: bool = False,
+         *, stats: Callable[[dict], None] | None = None) -> Trajectory:
+    """Plan, verify and return the trajectory of ``scenario``.
+
+    Raises ``InfeasibleError`` (goal out of reach, or HiGHS proved infeasibility), ``NoSolutionError`` (no
+    feasible point within ``time_limit_s``) or ``UnsafePlanError`` (a plan failed verification).  ``stats``
+    receives a dict of model sizes and times (for the benchmark).
+    """
+    from mavplan import verify
+
+    if formulation not in milp.FORMULATIONS:
+        raise MavplanError(f"unknown formulation {formulation!r}")
+    t0 = time.monotonic()
+    deadline = t0 + time_limit_s
+    progress = Progress(quiet, f"{scenario.name}: ", t0=t0)
+    steps = reachability_check(scenario)
+    intersample: set[tuple[int, int]] = set()
+    info: dict = {"formulation": formulation}
+    for _round in range(MAX_LAZY_ROUNDS + 1):
+        if formulation == "paper":
+            model = milp.build(scenario, "paper", intersample=frozenset(intersample))
+        else:
+            try:
+                model = milp.build(scenario, "mavplan", arrival_steps=steps, intersample=frozenset(intersample))
+            except ValueError as exc:
+                raise InfeasibleError(f"{scenario.name}: infeasible before solving: {exc}") from None
+        info.update(n_steps=scenario.planner.n_steps, n_cols=model.layout.n_cols, n_binaries=model.n_binaries,
+                    n_rows=model.n_rows)
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            raise NoSolutionError(f"{scenario.name}: no feasible plan found within the time limit of {time_limit_s:g} s")
+        res = run_highs(model, remaining, progress)
+        info.update(first_feasible_s=None if res.first_feasible_s is None else
+                    res.first_feasible_s + (time.monotonic() - t0 - res.time_s))
+        _raise_for(scenario, res, time_limit_s)
+        traj = to_trajectory(scenario, model, res, "optimal" if res.status == "optimal" else "feasible",
+                             time.monotonic() - t0)
+        rep = verify.verify(scenario, traj)
+        if rep.ok:
+            info.update(objective=traj.objective, gap=traj.mip_gap, status=traj.status,
+                        solve_time_s=traj.solve_time_s, proof_s=traj.solve_time_s if traj.status == "optimal" else None)
+            if stats is not None:
+                stats(info)
+            return traj
+        new = set(rep.cuts) - intersample
+        if not new or len(rep.cuts) != len(rep.problems):
+            raise UnsafePlanError(f"{scenario.name}: plan fails the safety verification: {rep.problems[0]}")
+        progress.say(f"{len(new)} segment(s) cut a box between steps; adding inter-sample rows and solving again",
+                     force=True)
+        intersample |= new
+    raise UnsafePlanError(f"{scenario.name}: plan still cuts a box between steps after {MAX_LAZY_ROUNDS} rounds")

@@ -1,0 +1,133 @@
+"""Post-solve safety verification of a ``Trajectory`` against its ``Scenario``.
+
+Checked, with small numerical tolerances (HiGHS's feasibility tolerance is 1e-6 relative to the row size):
+
+- every step is outside every *inflated* box (the MILP's own constraint);
+- between consecutive steps, the straight segment *and* the constant-acceleration arc are outside every
+  *real* box (exact tests of ``mavplan.geometry``);
+- the dynamics (eq. 14) reproduce ``pos_m`` and ``vel_m_s`` from the start state and ``acc_m_s2``;
+- |v_i| ≤ V_max, |a_i| ≤ a_max_i per axis; floor and ceiling at the steps and along the arcs;
+- step ``arrival_step`` is on the goal.
+
+``verify`` returns a ``Report`` listing the problems (empty: safe); ``check`` raises ``UnsafePlanError``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mavplan.errors import UnsafePlanError
+from mavplan.geometry import arc_intersects_box, points_inside, segment_intersects_box
+from mavplan.scenario import Scenario
+from mavplan.trajectory import Trajectory
+
+POS_TOL_M = 1e-4
+"""Tolerance on positions (dynamics residual, goal, faces of the inflated boxes, floor)."""
+LIMIT_TOL = 1e-6
+"""Relative tolerance on |v| and |a| limits."""
+
+
+@dataclass(frozen=True)
+class Report:
+    """The problems found (one line each) and the (step, box) pairs whose segment or arc cuts a real box."""
+
+    problems: tuple[str, ...] = ()
+    cuts: tuple[tuple[int, int], ...] = field(default_factory=tuple)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+
+def _arc_z_extremes(p0: float, v0: float, a: float, dt: float) -> tuple[float, float]:
+    zs = [p0, p0 + v0 * dt + 0.5 * a * dt * dt]
+    if abs(a) > 1e-12:
+        t = -v0 / a
+        if 0.0 < t < dt:
+            zs.append(p0 + v0 * t + 0.5 * a * t * t)
+    return min(zs), max(zs)
+
+
+def verify(scenario: Scenario, traj: Trajectory) -> Report:
+    """Check ``traj`` against ``scenario``; see the module docstring for what is checked."""
+    from mavplan.milp import initial_state
+
+    pl = scenario.planner
+    problems: list[str] = []
+    cuts: list[tuple[int, int]] = []
+    pos, vel, acc = traj.pos_m, traj.vel_m_s, traj.acc_m_s2
+    n = acc.shape[0]
+    dt = traj.dt_s
+    if pos.shape != (n + 1, 3) or vel.shape != (n + 1, 3) or acc.shape != (n, 3):
+        return Report((f"inconsistent shapes pos {pos.shape}, vel {vel.shape}, acc {acc.shape}",))
+    if n != pl.n_steps or abs(dt - pl.dt_s) > 1e-12:
+        problems.append(f"{n} steps of {dt} s, the scenario asks for {pl.n_steps} of {pl.dt_s} s")
+    if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel)) and np.all(np.isfinite(acc))):
+        return Report(("non-finite values in the trajectory",))
+
+    p0, v0 = initial_state(scenario)
+    if np.max(np.abs(pos[0] - p0)) > POS_TOL_M or np.max(np.abs(vel[0] - v0)) > POS_TOL_M:
+        problems.append(f"step 0 is {pos[0].tolist()} at {vel[0].tolist()} m/s, not the start state")
+    p_next = pos[:-1] + dt * vel[:-1] + 0.5 * dt * dt * acc
+    v_next = vel[:-1] + dt * acc
+    res_p = np.max(np.abs(p_next - pos[1:])) if n else 0.0
+    res_v = np.max(np.abs(v_next - vel[1:])) if n else 0.0
+    if res_p > POS_TOL_M or res_v > POS_TOL_M:
+        problems.append(f"dynamics broken: position residual {res_p:.3g} m, velocity residual {res_v:.3g} m/s")
+
+    vmax = scenario.vehicle.v_max_m_s
+    amax = np.asarray(scenario.vehicle.a_max_m_s2, float)
+    if np.any(np.abs(vel) > vmax * (1 + LIMIT_TOL) + 1e-9):
+        k, i = np.unravel_index(np.argmax(np.abs(vel)), vel.shape)
+        problems.append(f"speed {vel[k, i]:.4f} m/s on axis {'xyz'[i]} at step {k} exceeds V_max {vmax}")
+    over = np.abs(acc) - amax * (1 + LIMIT_TOL) - 1e-9
+    if np.any(over > 0):
+        k, i = np.unravel_index(np.argmax(over), acc.shape)
+        problems.append(f"acceleration {acc[k, i]:.4f} m/s² on axis {'xyz'[i]} at step {k} exceeds {amax[i]}")
+
+    for k in range(n):
+        zlo, zhi = _arc_z_extremes(pos[k, 2], vel[k, 2], acc[k, 2], dt)
+        if pl.floor_z_m is not None and zlo < pl.floor_z_m - POS_TOL_M:
+            problems.append(f"below the floor {pl.floor_z_m} m between steps {k} and {k + 1} (z = {zlo:.3f} m)")
+            break
+        if pl.ceiling_z_m is not None and zhi > pl.ceiling_z_m + POS_TOL_M:
+            problems.append(f"above the ceiling {pl.ceiling_z_m} m between steps {k} and {k + 1} (z = {zhi:.3f} m)")
+            break
+
+    a = traj.arrival_step
+    if not 0 <= a <= n:
+        problems.append(f"arrival step {a} is outside 0..{n}")
+    else:
+        miss = float(np.max(np.abs(pos[a] - np.asarray(scenario.goal_pos_m, float))))
+        if miss > POS_TOL_M:
+            problems.append(f"step {a} misses the goal by {miss:.4f} m")
+
+    for b, (real, infl) in enumerate(zip(scenario.obstacles, scenario.inflated_obstacles)):
+        inside = points_inside(pos, infl, tol_m=POS_TOL_M)
+        if np.any(inside):
+            k = int(np.argmax(inside))
+            problems.append(f"step {k} at {np.round(pos[k], 3).tolist()} is inside obstacle {b} grown by the margin")
+        lo, hi = np.asarray(real.min_m), np.asarray(real.max_m)
+        # only steps whose bounding box of the arc meets the real box need the exact tests
+        seg_lo = np.minimum(pos[:-1], pos[1:]) - 0.125 * np.abs(acc) * dt * dt - 1e-6
+        seg_hi = np.maximum(pos[:-1], pos[1:]) + 0.125 * np.abs(acc) * dt * dt + 1e-6
+        near = np.nonzero(np.all((seg_hi > lo) & (seg_lo < hi), axis=1))[0]
+        for k in near:
+            k = int(k)
+            seg = segment_intersects_box(pos[k], pos[k + 1], real)
+            arc = arc_intersects_box(pos[k], vel[k], acc[k], dt, real)
+            if seg or arc:
+                what = "segment and arc" if seg and arc else "segment" if seg else "arc"
+                problems.append(f"the {what} from step {k} to {k + 1} cuts obstacle {b}")
+                cuts.append((k, b))
+    return Report(tuple(problems), tuple(cuts))
+
+
+def check(scenario: Scenario, traj: Trajectory) -> None:
+    """Raise ``UnsafePlanError`` (first problem, and how many more) unless ``traj`` passes ``verify``."""
+    rep = verify(scenario, traj)
+    if not rep.ok:
+        more = f" (and {len(rep.problems) - 1} more problems)" if len(rep.problems) > 1 else ""
+        raise UnsafePlanError(f"{scenario.name}: plan fails the safety verification: {rep.problems[0]}{more}")
