@@ -1,0 +1,24 @@
+"""Talking to a vehicle: the only part of mavplan that imports pymavlink.
+
+Public API::
+
+    connect(url, target_system=, signing_key=, heartbeat_timeout_s=) -> VehicleLink
+    upload_mission(link, mission, Timeouts(), send_params=, progress=, log=) -> UploadReport
+    download_mission(link, Timeouts(), fence=) -> Mission
+    clear_mission(link, Timeouts(), fence=)
+    load_signing_key(value) -> bytes
+
+Layers, bottom up: ``transport`` (bytes: UDP, TCP, serial, in-memory), ``connection`` (MAVLink 2 packing,
+signing, heartbeat and target selection), ``mission_protocol`` (one mission type up/down/clear),
+``verify`` (item-by-item comparison), ``params`` (PARAM_SET + read-back), ``upload`` (a whole Mission,
+verified).  ``fake_vehicle`` and ``fault_proxy`` are the test bench.
+"""
+
+from __future__ import annotations
+
+from mavplan.link.connection import VehicleLink, connect, load_signing_key
+from mavplan.link.mission_protocol import MISSION_RESULTS, Timeouts
+from mavplan.link.upload import UploadReport, clear_mission, download_mission, upload_mission
+
+__all__ = ["VehicleLink", "connect", "load_signing_key", "MISSION_RESULTS", "Timeouts", "UploadReport",
+           "upload_mission", "download_mission", "clear_mission"]

@@ -1,0 +1,382 @@
+"""An ArduPilot-like fake vehicle for tests and benchmarks, written from what ArduPlane SITL shows.
+
+Behaviour copied from ArduPilot (GCS_MAVLink/MissionItemProtocol), not from its code:
+
+* it requests items with the legacy MISSION_REQUEST (``legacy_request``), re-requests the expected item
+  every ``request_interval_s`` (1 s) and cancels with OPERATION_CANCELLED after ``cancel_after_s`` (8 s)
+  without an in-sequence item;
+* an item out of sequence gets a MISSION_ACK INVALID_SEQUENCE and is dropped;
+* MISSION_COUNT truncates the stored mission to the new count and items are written in place as they
+  arrive, so an interrupted upload leaves a mixed old/new mission (the fence is committed only when
+  complete, as ArduPilot's fence protocol does);
+* seq 0 is home: whatever is uploaded there, it reads back as the vehicle's home (frame GLOBAL, AMSL);
+* items read back as ArduPilot stores them: non-INT frames, altitude in whole centimetres;
+* downloads are refused (DENIED) while an upload is in progress; unknown PARAM_SET names get no answer.
+
+Faults (``FakeVehicleConfig``): NACK ``nack_result`` at item ``nack_at_seq`` (-1: at MISSION_COUNT), go
+silent after some items, reboot mid-upload, also emit traffic from a foreign system id, require MAVLink 2
+signing.  ``request_interval_s=0.02`` gives the fast re-requesting vehicle of the benchmark.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from mavplan.items import (CMD_NAV_WAYPOINT, FRAME_CANONICAL, FRAME_GLOBAL, MISSION_TYPE_FENCE,
+                           MISSION_TYPE_MISSION, MissionItem)
+from mavplan.link.connection import MavConnection
+from mavplan.link.mission_protocol import item_from_message
+from mavplan.link.transport import TcpServerTransport, Transport, UdpListenTransport
+
+ACCEPTED, ERROR, NO_SPACE, INVALID_SEQUENCE, DENIED, CANCELLED = 0, 1, 4, 13, 14, 15
+
+
+@dataclass(frozen=True)
+class FakeVehicleConfig:
+    """How the fake behaves; the defaults are ArduPlane's timing and a clean link."""
+
+    system_id: int = 1
+    component_id: int = 1
+    autopilot: int = 3                    # MAV_AUTOPILOT_ARDUPILOTMEGA
+    vehicle_type: int = 1                 # MAV_TYPE_FIXED_WING
+    home_lat_e7: int = -353632610         # ArduPilot SITL's default home (CMAC)
+    home_lon_e7: int = 1491652300
+    home_alt_m: float = 584.0
+    heartbeat_interval_s: float = 1.0
+    request_interval_s: float = 1.0
+    cancel_after_s: float = 8.0
+    legacy_request: bool = True
+    max_items: int = 724
+    nack_result: int | None = None
+    nack_at_seq: int = 0
+    nack_mission_type: int = MISSION_TYPE_MISSION
+    silent_after_items: int | None = None   # stop answering anything (heartbeats too) after this many items
+    reboot_at_seq: int | None = None         # after writing this item: drop the upload and stay down a while
+    reboot_downtime_s: float = 2.0
+    foreign_system_id: int | None = None     # also talk as this system: heartbeats and bogus mission traffic
+    signing_key: bytes | None = None
+    params: dict[str, tuple[float, str, float, float]] = field(default_factory=lambda: {
+        "WP_RADIUS": (90.0, "int", 1.0, 32767.0),
+        "WP_LOITER_RAD": (60.0, "int", -32767.0, 32767.0),
+        "AIRSPEED_CRUISE": (22.0, "float", 5.0, 100.0),
+        "TRIM_ARSPD_CM": (2200.0, "int", 500.0, 10000.0),
+        "RTL_ALTITUDE": (100.0, "float", -1.0, 10000.0),
+        "ALT_HOLD_RTL": (10000.0, "int", -1.0, 1000000.0),
+        "FENCE_ENABLE": (0.0, "int", 0.0, 1.0),
+        "FENCE_ACTION": (1.0, "int", 0.0, 8.0),
+    })
+    """name → (initial value, 'int'|'float', minimum, maximum)."""
+
+
+def _stored(item: MissionItem, seq: int) -> MissionItem:
+    """The item as ArduPilot stores it and reads it back: non-INT frame, altitude in centimetres."""
+    return replace(item, seq=seq, frame=FRAME_CANONICAL.get(item.frame, item.frame), current=0, autocontinue=1,
+                   z_alt_m=round(float(item.z_alt_m) * 100.0) / 100.0)
+
+
+class FakeVehicle:
+    """Runs the fake on ``transport`` in a background thread: ``start()``, ``stop()``, or use ``with``.
+
+    ``mission`` (seq 0 = home placeholder) and ``fence`` are the stored lists; ``stored(mission_type)``
+    is what a read-back returns (the ground truth for benchmarks).
+    """
+
+    def __init__(self, transport: Transport, config: FakeVehicleConfig = FakeVehicleConfig(),
+                 mission: tuple[MissionItem, ...] = (), url: str = "") -> None:
+        self.transport = transport
+        self.cfg = config
+        self.url = url
+        self.conn = MavConnection(transport, config.system_id, config.component_id, config.signing_key)
+        self.mav = self.conn.mav
+        self.foreign = (MavConnection(transport, config.foreign_system_id, 1)
+                        if config.foreign_system_id is not None else None)
+        home = MissionItem(0, CMD_NAV_WAYPOINT, FRAME_GLOBAL, x_lat_e7=config.home_lat_e7,
+                           y_lon_e7=config.home_lon_e7, z_alt_m=config.home_alt_m)
+        self.home = home
+        self.mission: list[MissionItem] = [home] + [_stored(it, i + 1) for i, it in enumerate(mission[1:])]
+        self.fence: list[MissionItem] = []
+        self.params = {k: v[0] for k, v in config.params.items()}
+        self.lock = threading.Lock()
+        self.receiving = False
+        self.rx_type = MISSION_TYPE_MISSION
+        self.rx_count = 0
+        self.request_i = 0
+        self.rx_peer = (0, 0)
+        self.rx_buffer: list[MissionItem] = []
+        self.items_received = 0
+        self.last_receive = self.last_request = 0.0
+        self.down_until = 0.0
+        self.silent = False
+        self.reboots = 0
+        self.cancelled = 0
+        self.nacks_sent = 0
+        self.uploads_completed = 0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._last_hb = 0.0
+
+    # ---- life cycle -------------------------------------------------------------------------------
+    @classmethod
+    def udp(cls, config: FakeVehicleConfig = FakeVehicleConfig(), mission: tuple[MissionItem, ...] = ()
+            ) -> "FakeVehicle":
+        """A fake listening on a free UDP port of 127.0.0.1; connect with ``self.url`` (udpout:...)."""
+        tr = UdpListenTransport("127.0.0.1", 0)
+        return cls(tr, config, mission, url=f"udpout:127.0.0.1:{tr.port}")
+
+    @classmethod
+    def tcp(cls, config: FakeVehicleConfig = FakeVehicleConfig(), mission: tuple[MissionItem, ...] = ()
+            ) -> "FakeVehicle":
+        """A fake TCP server on a free port of 127.0.0.1 (like SITL's 5760); ``self.url`` is tcp:..."""
+        tr = TcpServerTransport("127.0.0.1", 0)
+        return cls(tr, config, mission, url=f"tcp:127.0.0.1:{tr.port}")
+
+    def start(self) -> "FakeVehicle":
+        self._thread = threading.Thread(target=self._run, name="fake-vehicle", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+        self.transport.close()
+
+    def __enter__(self) -> "FakeVehicle":
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def stored(self, mission_type: int = MISSION_TYPE_MISSION) -> tuple[MissionItem, ...]:
+        """What a read-back returns now (seq 0 of the mission is home)."""
+        with self.lock:
+            return tuple(self.mission if mission_type == MISSION_TYPE_MISSION else self.fence)
+
+    # ---- main loop ---------------------------------------------------------------------------------
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            now = time.monotonic()
+            wait = 0.05
+            if self.receiving:
+                wait = min(wait, max(0.0, self.last_request + self.cfg.request_interval_s - now))
+            try:
+                msg = self.conn.recv(wait)
+            except Exception:  # a closed transport at shutdown, a TCP client leaving
+                if self._stop.is_set():
+                    return
+                time.sleep(0.01)
+                continue
+            now = time.monotonic()
+            if self.silent or now < self.down_until:
+                continue
+            if now - self._last_hb >= self.cfg.heartbeat_interval_s:
+                self._last_hb = now
+                self._send(self.mav.heartbeat_encode(self.cfg.vehicle_type, self.cfg.autopilot, 0, 0, 4))
+                if self.foreign is not None:
+                    self.foreign.send(self.foreign.mav.heartbeat_encode(1, 3, 0, 0, 4))
+            if msg is not None:
+                with self.lock:
+                    self._handle(msg)
+            with self.lock:
+                self._update(time.monotonic())
+
+    def _send(self, msg: Any) -> None:
+        self.conn.send(msg)
+
+    def _ack(self, peer: tuple[int, int], result: int, mission_type: int) -> None:
+        self._send(self.mav.mission_ack_encode(peer[0], peer[1], result, mission_type))
+
+    def _request(self) -> None:
+        peer = self.rx_peer
+        if self.cfg.legacy_request:
+            self._send(self.mav.mission_request_encode(peer[0], peer[1], self.request_i, self.rx_type))
+        else:
+            self._send(self.mav.mission_request_int_encode(peer[0], peer[1], self.request_i, self.rx_type))
+        self.last_request = time.monotonic()
+
+    def _update(self, now: float) -> None:
+        if not self.receiving:
+            return
+        if now - self.last_receive > self.cfg.cancel_after_s:
+            self.receiving = False
+            self.cancelled += 1
+            self._ack(self.rx_peer, CANCELLED, self.rx_type)
+            return
+        if now - self.last_request > self.cfg.request_interval_s:
+            self._request()
+
+    def _spoof(self, msg: Any) -> None:
+        """The foreign system answers too, with traffic that would wreck the transfer if believed."""
+        f = self.foreign
+        if f is None:
+            return
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        kind = msg.get_type()
+        if kind in ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_CLEAR_ALL"):
+            f.send(f.mav.mission_ack_encode(src[0], src[1], ERROR, getattr(msg, "mission_type", 0)))
+            f.send(f.mav.mission_request_int_encode(src[0], src[1], 0, getattr(msg, "mission_type", 0)))
+        elif kind == "MISSION_REQUEST_LIST":
+            f.send(f.mav.mission_count_encode(src[0], src[1], 3, msg.mission_type))
+        elif kind == "MISSION_REQUEST_INT":
+            f.send(f.mav.mission_item_int_encode(src[0], src[1], msg.seq, 6, 16, 0, 1, 0, 0, 0, 0,
+                                                 123456789, 12345678, 1234.0, msg.mission_type))
+        elif kind == "PARAM_SET":
+            f.send(f.mav.param_value_encode(msg.param_id.encode() if isinstance(msg.param_id, str)
+                                            else msg.param_id, -999.0, 9, 1, 0))
+
+    def _handle(self, msg: Any) -> None:
+        kind = msg.get_type()
+        target = getattr(msg, "target_system", None)
+        if target is not None and target not in (0, self.cfg.system_id):
+            return
+        self._spoof(msg)
+        peer = (msg.get_srcSystem(), msg.get_srcComponent())
+        mtype = int(getattr(msg, "mission_type", 0) or 0)
+        if kind == "MISSION_COUNT":
+            self._on_count(msg, peer, mtype)
+        elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
+            self._on_item(msg, peer, mtype)
+        elif kind == "MISSION_REQUEST_LIST":
+            if self.receiving:
+                self._ack(peer, DENIED, mtype)
+                return
+            items = self.mission if mtype == MISSION_TYPE_MISSION else self.fence
+            self._send(self.mav.mission_count_encode(peer[0], peer[1], len(items), mtype))
+        elif kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            self._on_request(msg, peer, mtype, legacy=(kind == "MISSION_REQUEST"))
+        elif kind == "MISSION_CLEAR_ALL":
+            if self.receiving:
+                self._ack(peer, ERROR, mtype)
+                return
+            if mtype == MISSION_TYPE_MISSION:
+                self.mission = [self.home]
+            else:
+                self.fence = []
+            self._ack(peer, ACCEPTED, mtype)
+        elif kind == "PARAM_SET":
+            self._on_param_set(msg)
+        elif kind == "PARAM_REQUEST_READ":
+            name = _pname(msg.param_id)
+            if name in self.params:
+                self._param_value(name)
+
+    def _on_count(self, msg: Any, peer: tuple[int, int], mtype: int) -> None:
+        if self.receiving and peer != self.rx_peer:
+            self._ack(peer, DENIED, mtype)
+            return
+        count = int(msg.count)
+        if self.cfg.nack_result is not None and self.cfg.nack_at_seq < 0 and mtype == self.cfg.nack_mission_type:
+            self.nacks_sent += 1
+            self._ack(peer, self.cfg.nack_result, mtype)
+            return
+        if count > self.cfg.max_items:
+            self._ack(peer, NO_SPACE, mtype)
+            return
+        self.receiving = False
+        if mtype == MISSION_TYPE_MISSION:
+            if count == 0:
+                self.mission = [self.home]
+            else:
+                self.mission = self.mission[:count]  # ArduPilot truncates, then writes in place
+        if count == 0:
+            if mtype != MISSION_TYPE_MISSION:
+                self.fence = []
+            self._ack(peer, ACCEPTED, mtype)
+            return
+        self.receiving, self.rx_type, self.rx_count, self.request_i, self.rx_peer = True, mtype, count, 0, peer
+        self.rx_buffer = []
+        self.last_receive = time.monotonic()
+        self._request()
+
+    def _on_item(self, msg: Any, peer: tuple[int, int], mtype: int) -> None:
+        if not self.receiving or mtype != self.rx_type:
+            return  # ArduPilot has no transfer to put it in and says nothing
+        if int(msg.seq) != self.request_i:
+            self._ack(peer, INVALID_SEQUENCE, mtype)
+            return
+        if peer != self.rx_peer:
+            self._ack(peer, DENIED, mtype)
+            return
+        seq = self.request_i
+        if (self.cfg.nack_result is not None and self.cfg.nack_at_seq == seq
+                and mtype == self.cfg.nack_mission_type):
+            self.receiving = False
+            self.nacks_sent += 1
+            self._ack(peer, self.cfg.nack_result, mtype)
+            return
+        item = _stored(item_from_message(msg), seq)
+        if mtype == MISSION_TYPE_MISSION:
+            if seq == 0:
+                pass  # seq 0 is home: ArduPilot keeps its own
+            elif seq < len(self.mission):
+                self.mission[seq] = item
+            else:
+                self.mission.append(item)
+        else:
+            self.rx_buffer.append(item)
+        self.items_received += 1
+        self.last_receive = time.monotonic()
+        self.request_i += 1
+        if self.cfg.reboot_at_seq is not None and seq == self.cfg.reboot_at_seq and self.reboots == 0:
+            self.reboots += 1
+            self.receiving = False
+            self.down_until = time.monotonic() + self.cfg.reboot_downtime_s
+            return
+        if self.cfg.silent_after_items is not None and self.items_received >= self.cfg.silent_after_items:
+            self.silent = True
+            return
+        if self.request_i >= self.rx_count:
+            self.receiving = False
+            if mtype == MISSION_TYPE_FENCE:
+                self.fence = list(self.rx_buffer)
+            self.uploads_completed += 1
+            self._ack(peer, ACCEPTED, mtype)
+            return
+        self._request()
+
+    def _on_request(self, msg: Any, peer: tuple[int, int], mtype: int, legacy: bool) -> None:
+        if self.receiving:
+            self._ack(peer, DENIED, mtype)
+            return
+        items = self.mission if mtype == MISSION_TYPE_MISSION else self.fence
+        seq = int(msg.seq)
+        if not 0 <= seq < len(items):
+            self._ack(peer, INVALID_SEQUENCE, mtype)
+            return
+        it = items[seq]
+        if legacy:
+            self._send(self.mav.mission_item_encode(peer[0], peer[1], seq, it.frame, it.command, it.current,
+                                                    it.autocontinue, it.param1, it.param2, it.param3, it.param4,
+                                                    it.x_lat_e7 / 1e7, it.y_lon_e7 / 1e7, it.z_alt_m, mtype))
+        else:
+            self._send(self.mav.mission_item_int_encode(peer[0], peer[1], seq, it.frame, it.command, it.current,
+                                                        it.autocontinue, it.param1, it.param2, it.param3,
+                                                        it.param4, it.x_lat_e7, it.y_lon_e7, it.z_alt_m, mtype))
+
+    def _on_param_set(self, msg: Any) -> None:
+        name = _pname(msg.param_id)
+        spec = self.cfg.params.get(name)
+        if spec is None:
+            return  # ArduPilot ignores unknown names: no PARAM_VALUE
+        _init, kind, lo, hi = spec
+        value = float(msg.param_value)
+        value = min(max(value, lo), hi)
+        if kind == "int":
+            value = float(round(value))
+        self.params[name] = value
+        self._param_value(name)
+
+    def _param_value(self, name: str) -> None:
+        names = sorted(self.params)
+        kind = self.cfg.params[name][1]
+        self._send(self.mav.param_value_encode(name.encode("ascii"), self.params[name], 6 if kind == "int" else 9,
+                                               len(names), names.index(name)))
+
+
+def _pname(raw: object) -> str:
+    if isinstance(raw, bytes):
+        raw = raw.decode("ascii", "replace")
+    return str(raw).rstrip("\x00")

@@ -1,0 +1,317 @@
+"""The MAVLink mission protocol, ground-station side: upload, download and clear one mission type.
+
+Upload: MISSION_COUNT → the vehicle requests each item with MISSION_REQUEST_INT or (ArduPilot) the legacy
+MISSION_REQUEST → we answer every request, duplicate or out of order, with MISSION_ITEM_INT → MISSION_ACK.
+Download: MISSION_REQUEST_LIST → MISSION_COUNT → MISSION_REQUEST_INT per item → MISSION_ITEM_INT → our ACK.
+
+Timeouts follow the protocol's recommendation (1500 ms, 250 ms for items, 5 retries; see ``Timeouts``).
+A retry is spent only by silence: any answer from the vehicle in the transaction (a request, an item, an
+INVALID_SEQUENCE ack) restarts the count, because the spec makes out-of-sequence traffic recoverable.  A
+MISSION_ACK with any other error ends the operation with that result's own message (``MISSION_RESULTS``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from mavplan.errors import InputError, LinkError
+from mavplan.items import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MISSION_TYPE_RALLY, MissionItem
+from mavplan.link.connection import VehicleLink
+
+Progress = Callable[[str, int, int], None]
+"""progress(phase, done, total): called as items move; phase is e.g. 'upload mission'."""
+
+MISSION_ACCEPTED = 0
+MISSION_INVALID_SEQUENCE = 13
+MISSION_DENIED = 14
+MISSION_OPERATION_CANCELLED = 15
+
+#: MAV_MISSION_RESULT → (name, what it means for the user).  Every result has its own message.
+MISSION_RESULTS: dict[int, tuple[str, str]] = {
+    0: ("MAV_MISSION_ACCEPTED", "accepted"),
+    1: ("MAV_MISSION_ERROR", "the vehicle reported a generic mission error"),
+    2: ("MAV_MISSION_UNSUPPORTED_FRAME", "the vehicle does not support the coordinate frame of an item"),
+    3: ("MAV_MISSION_UNSUPPORTED", "the vehicle does not support a command or this mission type"),
+    4: ("MAV_MISSION_NO_SPACE", "the mission does not fit in the vehicle's mission storage"),
+    5: ("MAV_MISSION_INVALID", "an item has an invalid parameter value"),
+    6: ("MAV_MISSION_INVALID_PARAM1", "an item's param1 is invalid for its command"),
+    7: ("MAV_MISSION_INVALID_PARAM2", "an item's param2 is invalid for its command"),
+    8: ("MAV_MISSION_INVALID_PARAM3", "an item's param3 is invalid for its command"),
+    9: ("MAV_MISSION_INVALID_PARAM4", "an item's param4 is invalid for its command"),
+    10: ("MAV_MISSION_INVALID_PARAM5_X", "an item's x / latitude (param5) is invalid"),
+    11: ("MAV_MISSION_INVALID_PARAM6_Y", "an item's y / longitude (param6) is invalid"),
+    12: ("MAV_MISSION_INVALID_PARAM7", "an item's z / altitude (param7) is invalid"),
+    13: ("MAV_MISSION_INVALID_SEQUENCE", "an item arrived out of sequence"),
+    14: ("MAV_MISSION_DENIED", "the vehicle is not accepting mission commands from us (another upload in "
+                               "progress, or the mission is read-only)"),
+    15: ("MAV_MISSION_OPERATION_CANCELLED", "the vehicle cancelled the transfer (it waited too long for an item)"),
+}
+
+_TYPE_NAMES = {MISSION_TYPE_MISSION: "mission", MISSION_TYPE_FENCE: "fence", MISSION_TYPE_RALLY: "rally"}
+
+
+def type_name(mission_type: int) -> str:
+    return _TYPE_NAMES.get(mission_type, f"mission type {mission_type}")
+
+
+def result_text(result: int) -> str:
+    name, meaning = MISSION_RESULTS.get(result, (f"MAV_MISSION_RESULT {result}", "an unknown mission result"))
+    return f"{meaning} ({name})"
+
+
+@dataclass(frozen=True)
+class Timeouts:
+    """Protocol timing: ``default_s`` for COUNT/REQUEST_LIST/CLEAR/acks, ``item_s`` per item, ``retries``
+    resends after silence, ``attempts`` whole transfers (a fresh MISSION_COUNT or REQUEST_LIST) before
+    giving up on a link that keeps failing.  Defaults are the mission protocol's recommendations."""
+
+    default_s: float = 1.5
+    item_s: float = 0.25
+    retries: int = 5
+    attempts: int = 2
+
+    def __post_init__(self) -> None:
+        if not (self.default_s > 0 and self.item_s > 0):
+            raise InputError(f"timeouts must be > 0 s, got {self.default_s} and {self.item_s}")
+        if self.retries < 0 or self.attempts < 1:
+            raise InputError(f"retries must be >= 0 and attempts >= 1, got {self.retries} and {self.attempts}")
+
+    @property
+    def stall_s(self) -> float:
+        """Give up when nothing moves forward for this long, even if the vehicle keeps talking."""
+        return self.default_s * (self.retries + 1)
+
+
+class TransferFailed(LinkError):
+    """Internal: a transfer ran out of retries (worth another attempt), as opposed to a NACK."""
+
+
+class MissionRefused(LinkError):
+    """Internal: the vehicle answered with an error MISSION_ACK (``result``)."""
+
+    def __init__(self, message: str, result: int) -> None:
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass(frozen=True)
+class UploadOutcome:
+    """How an upload ended: ``acked`` False means every item was requested but the final ACK never came
+    (the read-back decides); ``resends`` counts our timeout resends; ``requests`` all requests answered."""
+
+    acked: bool
+    resends: int
+    requests: int
+    duration_s: float
+
+
+def item_message(link: VehicleLink, item: MissionItem, seq: int | None = None) -> Any:
+    """MISSION_ITEM_INT for ``item`` addressed to the link's target."""
+    return link.mav.mission_item_int_encode(
+        link.target_system, link.target_component, item.seq if seq is None else seq, item.frame, item.command,
+        item.current, item.autocontinue, item.param1, item.param2, item.param3, item.param4,
+        int(item.x_lat_e7), int(item.y_lon_e7), float(item.z_alt_m), item.mission_type)
+
+
+def item_from_message(msg: Any) -> MissionItem:
+    """A MissionItem from MISSION_ITEM_INT (or legacy float MISSION_ITEM, degrees rounded to 1e-7)."""
+    if msg.get_type() == "MISSION_ITEM":
+        x, y = (round(msg.x * 1e7), round(msg.y * 1e7)) if math.isfinite(msg.x) and math.isfinite(msg.y) else (0, 0)
+    else:
+        x, y = int(msg.x), int(msg.y)
+    return MissionItem(seq=msg.seq, command=msg.command, frame=msg.frame, current=msg.current,
+                       autocontinue=msg.autocontinue, param1=msg.param1, param2=msg.param2, param3=msg.param3,
+                       param4=msg.param4, x_lat_e7=x, y_lon_e7=y, z_alt_m=msg.z,
+                       mission_type=getattr(msg, "mission_type", 0))
+
+
+def _mtype(msg: Any) -> int:
+    return int(getattr(msg, "mission_type", 0) or 0)
+
+
+def _nack(what: str, result: int, where: str) -> MissionRefused:
+    return MissionRefused(f"{what}: the vehicle refused {where}: {result_text(result)}", result)
+
+
+def upload_items(link: VehicleLink, items: tuple[MissionItem, ...], mission_type: int,
+                 timeouts: Timeouts = Timeouts(), progress: Progress | None = None) -> UploadOutcome:
+    """Upload ``items`` (seq 0..n-1) as ``mission_type``; return when the vehicle ACKs them.
+
+    Raises MissionRefused for an error ACK, TransferFailed when the vehicle goes silent.
+    """
+    n = len(items)
+    what = f"upload {type_name(mission_type)}"
+    if n == 0:
+        raise InputError(f"{what}: nothing to upload (use clear to empty the vehicle)")
+    for i, it in enumerate(items):
+        if it.seq != i:
+            raise InputError(f"{what}: item {i} has seq {it.seq}; items must be numbered 0..{n - 1}")
+    msgs = [item_message(link, it) for it in items]
+    t0 = time.monotonic()
+    count_msg = link.mav.mission_count_encode(link.target_system, link.target_component, n, mission_type)
+    link.send(count_msg)
+    highest = -1           # highest seq the vehicle asked for
+    last_sent = -1
+    retries = resends = requests = 0
+    deadline = time.monotonic() + timeouts.default_s
+    last_progress = time.monotonic()
+    while True:
+        now = time.monotonic()
+        if now - last_progress > timeouts.stall_s:
+            raise TransferFailed(f"{what}: no progress for {timeouts.stall_s:g} s at item {highest + 1}/{n}"
+                                 f"{link.silence_hint()}")
+        msg = link.recv(deadline - now)
+        if msg is None:
+            retries += 1
+            if retries > timeouts.retries:
+                if highest == n - 1:
+                    return UploadOutcome(False, resends, requests, time.monotonic() - t0)
+                stage = "the first item request" if highest < 0 else f"a request for item {highest + 1}/{n}"
+                raise TransferFailed(f"{what}: the vehicle went silent: no answer to {timeouts.retries} resends "
+                                     f"while waiting for {stage}{link.silence_hint()}")
+            resends += 1
+            if highest < 0:
+                link.send(count_msg)
+                deadline = time.monotonic() + timeouts.default_s
+            else:
+                link.send(msgs[last_sent])
+                deadline = time.monotonic() + timeouts.item_s
+            continue
+        mtype = msg.get_type()
+        if mtype in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            if _mtype(msg) != mission_type:
+                continue
+            seq = int(msg.seq)
+            if not 0 <= seq < n:
+                continue  # not a request this upload can answer; the vehicle will re-request
+            link.send(msgs[seq])
+            requests += 1
+            last_sent = seq
+            retries = 0
+            if seq > highest:
+                highest = seq
+                last_progress = time.monotonic()
+                if progress:
+                    progress(what, seq, n)
+            deadline = time.monotonic() + timeouts.item_s
+        elif mtype == "MISSION_ACK":
+            if _mtype(msg) != mission_type:
+                continue
+            result = int(msg.type)
+            if result == MISSION_ACCEPTED:
+                if highest == n - 1:
+                    if progress:
+                        progress(what, n, n)
+                    return UploadOutcome(True, resends, requests, time.monotonic() - t0)
+                continue  # an old or duplicated ACK: this upload is not done yet
+            if result == MISSION_INVALID_SEQUENCE:
+                retries = 0   # recoverable (spec): the vehicle heard us and will re-request
+                deadline = time.monotonic() + timeouts.item_s
+                continue
+            where = "the item count" if highest < 0 else f"item {max(highest, 0)}/{n}"
+            raise _nack(what, result, where)
+
+
+def download_items(link: VehicleLink, mission_type: int, timeouts: Timeouts = Timeouts(),
+                   progress: Progress | None = None) -> tuple[MissionItem, ...]:
+    """Read the vehicle's ``mission_type`` list; raise MissionRefused / TransferFailed."""
+    what = f"download {type_name(mission_type)}"
+    req_list = link.mav.mission_request_list_encode(link.target_system, link.target_component, mission_type)
+    link.send(req_list)
+    retries = 0
+    deadline = time.monotonic() + timeouts.default_s
+    count = -1
+    items: list[MissionItem] = []
+    last_progress = time.monotonic()
+
+    def request(i: int) -> None:
+        link.send(link.mav.mission_request_int_encode(link.target_system, link.target_component, i, mission_type))
+
+    while True:
+        now = time.monotonic()
+        if now - last_progress > timeouts.stall_s:
+            raise TransferFailed(f"{what}: no progress for {timeouts.stall_s:g} s at item {len(items)}/{count}"
+                                 f"{link.silence_hint()}")
+        msg = link.recv(deadline - now)
+        if msg is None:
+            retries += 1
+            if retries > timeouts.retries:
+                stage = "MISSION_COUNT" if count < 0 else f"item {len(items)}/{count}"
+                raise TransferFailed(f"{what}: the vehicle went silent: no {stage} after {timeouts.retries} "
+                                     f"resends{link.silence_hint()}")
+            if count < 0:
+                link.send(req_list)
+                deadline = time.monotonic() + timeouts.default_s
+            else:
+                request(len(items))
+                deadline = time.monotonic() + timeouts.item_s
+            continue
+        mtype = msg.get_type()
+        if mtype == "MISSION_COUNT" and _mtype(msg) == mission_type:
+            if count >= 0:
+                continue  # a duplicate answer to a resent REQUEST_LIST
+            count = int(msg.count)
+            retries = 0
+            last_progress = time.monotonic()
+            if count == 0:
+                break
+            request(0)
+            deadline = time.monotonic() + timeouts.item_s
+        elif mtype in ("MISSION_ITEM_INT", "MISSION_ITEM") and _mtype(msg) == mission_type and count >= 0:
+            retries = 0
+            if int(msg.seq) != len(items):
+                continue  # out of sequence: dropped; the right one is re-requested on timeout
+            items.append(item_from_message(msg))
+            last_progress = time.monotonic()
+            if progress:
+                progress(what, len(items), count)
+            if len(items) == count:
+                break
+            request(len(items))
+            deadline = time.monotonic() + timeouts.item_s
+        elif mtype == "MISSION_ACK" and _mtype(msg) == mission_type:
+            result = int(msg.type)
+            if result in (MISSION_ACCEPTED, MISSION_INVALID_SEQUENCE):
+                continue  # stale, or recoverable: re-requested on timeout
+            where = "the mission list" if count < 0 else f"item {len(items)}/{count}"
+            raise _nack(what, result, where)
+    link.send(link.mav.mission_ack_encode(link.target_system, link.target_component, MISSION_ACCEPTED,
+                                          mission_type))
+    return tuple(items)
+
+
+def clear_items(link: VehicleLink, mission_type: int, timeouts: Timeouts = Timeouts()) -> None:
+    """MISSION_CLEAR_ALL for ``mission_type``, resent on timeout, until the vehicle ACKs it."""
+    what = f"clear {type_name(mission_type)}"
+    msg_out = link.mav.mission_clear_all_encode(link.target_system, link.target_component, mission_type)
+    for _ in range(timeouts.retries + 1):
+        link.send(msg_out)
+        deadline = time.monotonic() + timeouts.default_s
+        while (left := deadline - time.monotonic()) > 0:
+            msg = link.recv(left)
+            if msg is None or msg.get_type() != "MISSION_ACK" or _mtype(msg) != mission_type:
+                continue
+            if int(msg.type) == MISSION_ACCEPTED:
+                return
+            if int(msg.type) == MISSION_INVALID_SEQUENCE:
+                continue
+            raise _nack(what, int(msg.type), "the clear")
+    raise TransferFailed(f"{what}: no MISSION_ACK after {timeouts.retries} resends{link.silence_hint()}")
+
+
+def with_attempts(fn: Callable[[], Any], timeouts: Timeouts, log: Callable[[str], None] | None = None) -> Any:
+    """Run a transfer up to ``timeouts.attempts`` times while it fails by silence or the vehicle's own
+    timeout (OPERATION_CANCELLED); any other NACK is final."""
+    for attempt in range(1, timeouts.attempts + 1):
+        try:
+            return fn()
+        except (TransferFailed, MissionRefused) as exc:
+            if isinstance(exc, MissionRefused) and exc.result != MISSION_OPERATION_CANCELLED:
+                raise
+            if attempt == timeouts.attempts:
+                raise
+            if log:
+                log(f"{exc}; starting over (attempt {attempt + 1}/{timeouts.attempts})")
