@@ -1,23 +1,243 @@
-"""``mavplan upload`` / ``mavplan download``, and the --upload option of ``mavplan plan``.
+"""``mavplan upload FILE --to URL``, ``mavplan download --from URL --out F.waypoints``, ``mavplan clear``,
+and the ``--upload URL`` option of ``mavplan plan``.
 
-PLACEHOLDER: the Upload issue (#4) implements this module.
 Interface used by ``cli/plan.py``:
-  add_upload_arguments(parser)        adds --upload URL (default None) and link options
+  add_upload_arguments(parser)        adds --upload URL (default None) and the shared link options
   upload_from_args(args, mission)     uploads, verifies by read-back, raises LinkError/MissionMismatchError
+
+Exit 0 only when the read-back matches what was sent; 6 for link/protocol errors, 7 when the vehicle holds
+something else (including a mixed old/new mission after a failed upload).
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
+from typing import Any, Callable
+
+from mavplan.errors import InputError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    pass
+    p = sub.add_parser("upload", help="upload a mission file to a vehicle and verify it by read-back",
+                       description="Upload a .waypoints, .plan or saved plan.json mission (and its fence) over "
+                       "MAVLink, read it back and compare item by item. Exit 0 only if the vehicle holds it.")
+    p.add_argument("file", metavar="FILE", help="mission file: .waypoints, .plan, or a plan.json of `mavplan plan --json`")
+    p.add_argument("--to", dest="url", metavar="URL", required=True, help=_URL_HELP)
+    p.add_argument("--autopilot", choices=["ardupilot", "px4"], default=None,
+                   help="how to read FILE (.waypoints: ardupilot by default; .plan: from the file)")
+    p.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
+    add_link_arguments(p)
+    p.set_defaults(func=run_upload)
+
+    p = sub.add_parser("download", help="read the mission held by a vehicle into a .waypoints file",
+                       description="Download the vehicle's mission over MAVLink and write it as QGC WPL 110.")
+    p.add_argument("--from", dest="url", metavar="URL", required=True, help=_URL_HELP)
+    p.add_argument("--out", metavar="F.waypoints", required=True, help="output .waypoints file")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    p.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
+    add_link_arguments(p, set_params=False)
+    p.set_defaults(func=run_download)
+
+    p = sub.add_parser("clear", help="clear the mission (and with --fence the fence) held by a vehicle",
+                       description="Send MISSION_CLEAR_ALL and wait for the vehicle's acknowledgement.")
+    p.add_argument("--to", dest="url", metavar="URL", required=True, help=_URL_HELP)
+    p.add_argument("--fence", action="store_true", help="clear the fence too")
+    p.add_argument("--quiet", action="store_true", help="no summary on stderr")
+    add_link_arguments(p, set_params=False)
+    p.set_defaults(func=run_clear)
+
+
+_URL_HELP = ("udp:HOST:PORT (listen, e.g. udp:127.0.0.1:14550), udpout:HOST:PORT, tcp:HOST:PORT "
+             "(SITL: tcp:127.0.0.1:5760) or a serial device /dev/ttyUSB0:57600")
 
 
 def add_upload_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--upload", metavar="URL", default=None)
+    """``--upload URL`` and the link options, for ``mavplan plan`` (which has its own --quiet)."""
+    p.add_argument("--upload", metavar="URL", default=None, help="upload the mission and verify it: " + _URL_HELP)
+    add_link_arguments(p)
 
 
-def upload_from_args(args, mission) -> None:
-    raise NotImplementedError
+def add_link_arguments(p: argparse.ArgumentParser, set_params: bool = True) -> None:
+    g = p.add_argument_group("link")
+    g.add_argument("--baud", type=int, default=None, metavar="N", help="serial baud if the URL has none (default 57600)")
+    g.add_argument("--target-system", type=int, default=None, metavar="ID",
+                   help="the autopilot's MAVLink system id (default: the first autopilot heard)")
+    g.add_argument("--signing-key", default=None, metavar="KEY",
+                   help="MAVLink 2 signing key: a file (64 hex digits or 32 bytes) or 64 hex digits; never printed")
+    g.add_argument("--heartbeat-timeout-s", type=float, default=5.0, metavar="S",
+                   help="how long to wait for the autopilot's heartbeat (default 5 s)")
+    g.add_argument("--timeout-s", type=float, default=1.5, metavar="S",
+                   help="protocol timeout before a resend (default 1.5 s, the MAVLink recommendation)")
+    g.add_argument("--item-timeout-s", type=float, default=0.25, metavar="S",
+                   help="per-item timeout before a resend (default 0.25 s)")
+    g.add_argument("--retries", type=int, default=5, metavar="N",
+                   help="resends after silence before a transfer fails (default 5)")
+    if set_params:
+        g.add_argument("--set-params", nargs="?", const="", default=None, metavar="FILE.parm",
+                       help="also set the mission's ArduPilot parameters (or those of FILE.parm) with PARAM_SET "
+                       "and read each back")
+
+
+def _check_link_args(args: argparse.Namespace) -> None:
+    if args.target_system is not None and not 1 <= args.target_system <= 255:
+        raise InputError(f"--target-system must be 1..255, got {args.target_system}")
+    if args.baud is not None and args.baud <= 0:
+        raise InputError(f"--baud must be > 0, got {args.baud}")
+    if not args.heartbeat_timeout_s > 0:
+        raise InputError(f"--heartbeat-timeout-s must be > 0 s, got {args.heartbeat_timeout_s}")
+    if not (args.timeout_s > 0 and args.item_timeout_s > 0):
+        raise InputError("--timeout-s and --item-timeout-s must be > 0 s")
+    if args.retries < 0:
+        raise InputError(f"--retries must be >= 0, got {args.retries}")
+
+
+def _timeouts(args: argparse.Namespace) -> Any:
+    from mavplan.link import Timeouts
+
+    return Timeouts(default_s=args.timeout_s, item_s=args.item_timeout_s, retries=args.retries)
+
+
+def _say(args: argparse.Namespace) -> Callable[[str], None]:
+    quiet = getattr(args, "quiet", False)
+    return (lambda _m: None) if quiet else (lambda m: print(f"mavplan: {m}", file=sys.stderr))
+
+
+class _ProgressBar:
+    """One line per phase on stderr, redrawn per item; only on a terminal and without --quiet."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self.phase = ""
+
+    def __call__(self, phase: str, done: int, total: int) -> None:
+        if not self.enabled or total <= 0:
+            return
+        if phase != self.phase and self.phase:
+            sys.stderr.write("\n")
+        self.phase = phase
+        width = 30
+        fill = int(width * done / total)
+        sys.stderr.write(f"\r{phase:17s} [{'#' * fill}{'.' * (width - fill)}] {done}/{total}")
+        sys.stderr.flush()
+
+    def end(self) -> None:
+        if self.enabled and self.phase:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+            self.phase = ""
+
+
+def _progress(args: argparse.Namespace) -> _ProgressBar:
+    return _ProgressBar(not getattr(args, "quiet", False) and sys.stderr.isatty())
+
+
+def _connect(args: argparse.Namespace, url: str) -> Any:
+    from mavplan.link import connect, load_signing_key
+
+    key = load_signing_key(args.signing_key) if args.signing_key else None
+    return connect(url, baud=args.baud, target_system=args.target_system, signing_key=key,
+                   heartbeat_timeout_s=args.heartbeat_timeout_s)
+
+
+def upload_from_args(args: argparse.Namespace, mission: Any) -> None:
+    """Upload ``mission`` to ``args.upload`` (or ``args.url``), verify it, set parameters if asked."""
+    from dataclasses import replace
+
+    from mavplan.link import upload_mission
+
+    url = getattr(args, "upload", None) or args.url
+    _check_link_args(args)
+    timeouts = _timeouts(args)
+    say = _say(args)
+    send_params = args.set_params is not None
+    if send_params and args.set_params:
+        from mavplan.formats import read_params
+
+        mission = replace(mission, params=read_params(args.set_params))
+    if send_params and not mission.params:
+        raise InputError("--set-params: this mission carries no ArduPilot parameters; pass --set-params FILE.parm")
+    link = _connect(args, url)
+    bar = _progress(args)
+    try:
+        say(f"{url}: autopilot system {link.target_system} component {link.target_component}"
+            f"{' (ArduPilot)' if link.is_ardupilot else ''}")
+        _check_autopilot(link, mission)
+        try:
+            report = upload_mission(link, mission, timeouts, send_params=send_params, progress=bar,
+                                    log=lambda m: (bar.end(), say(m)))
+        finally:
+            bar.end()
+    finally:
+        link.close()
+    for note in report.notes:
+        say(note)
+    if link.foreign_count:
+        say(f"ignored {link.foreign_count} messages from other systems or components")
+    parts = ", ".join(f"{n} {k} items" for k, n in report.verified.items())
+    extra = f", {len(report.params)} parameters set and read back" if report.params else ""
+    say(f"verified by read-back: {parts}{extra} ({report.duration_s:.2f} s, {report.resends} resends)")
+
+
+def _check_autopilot(link: Any, mission: Any) -> None:
+    """Refuse a mission whose home-row convention does not match the vehicle's firmware."""
+    px4_vehicle = link.autopilot == 12  # MAV_AUTOPILOT_PX4
+    if link.is_ardupilot and mission.autopilot == "px4":
+        raise InputError("the mission was built for PX4 (no home row) but the vehicle is ArduPilot, which takes "
+                         "seq 0 as home: rebuild it with --autopilot ardupilot")
+    if px4_vehicle and mission.autopilot == "ardupilot":
+        raise InputError("the mission was built for ArduPilot (home row at seq 0) but the vehicle is PX4, which "
+                         "would fly to it: rebuild it with --autopilot px4")
+
+
+def run_upload(args: argparse.Namespace) -> int:
+    from mavplan.formats import read_mission
+    from mavplan.link.transport import parse_url
+
+    parse_url(args.url, args.baud)
+    _check_link_args(args)
+    mission = read_mission(args.file, args.autopilot)
+    if not mission.items:
+        raise InputError(f"{args.file}: the mission has no items (use `mavplan clear` to empty the vehicle)")
+    upload_from_args(args, mission)
+    return 0
+
+
+def run_download(args: argparse.Namespace) -> int:
+    from mavplan.formats import write_waypoints
+    from mavplan.link import download_mission
+    from mavplan.link.transport import parse_url
+    from mavplan.outputs import check_writable, write_atomic
+
+    parse_url(args.url, args.baud)
+    _check_link_args(args)
+    check_writable(args.out, args.force)
+    say = _say(args)
+    link = _connect(args, args.url)
+    bar = _progress(args)
+    try:
+        mission = download_mission(link, _timeouts(args), fence=False, progress=bar,
+                                   log=lambda m: (bar.end(), say(m)))
+    finally:
+        bar.end()
+        link.close()
+    if not mission.items:
+        raise InputError(f"{args.url}: the vehicle holds no mission items; nothing written to {args.out}")
+    write_atomic(args.out, write_waypoints(mission), force=args.force)
+    say(f"{args.out}: {len(mission.items)} items from system {link.target_system}")
+    return 0
+
+
+def run_clear(args: argparse.Namespace) -> int:
+    from mavplan.link import clear_mission
+    from mavplan.link.transport import parse_url
+
+    parse_url(args.url, args.baud)
+    _check_link_args(args)
+    link = _connect(args, args.url)
+    try:
+        clear_mission(link, _timeouts(args), fence=args.fence)
+    finally:
+        link.close()
+    _say(args)(f"cleared the mission{' and fence' if args.fence else ''} of system {link.target_system}")
+    return 0
