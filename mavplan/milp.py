@@ -61,6 +61,35 @@ class StepBounds:
         return bool(np.any(self.pos_lo_m > self.pos_hi_m + 1e-9) or np.any(self.vel_lo_m_s > self.vel_hi_m_s + 1e-9))
 
 
+_BANNER_DONE = False
+
+
+def new_highs():  # noqa: ANN201 - highspy.Highs
+    """A silent ``highspy.Highs`` (log off).  HiGHS prints a banner on stdout when the first instance of a
+    process is made, before any option can be set; that one construction runs with stdout sent to /dev/null."""
+    global _BANNER_DONE
+    import os
+    import sys
+
+    import highspy
+
+    if _BANNER_DONE:
+        h = highspy.Highs()
+    else:
+        sys.stdout.flush()
+        saved = os.dup(1)
+        try:
+            with open(os.devnull, "wb") as null:
+                os.dup2(null.fileno(), 1)
+                h = highspy.Highs()
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+        _BANNER_DONE = True
+    h.setOptionValue("output_flag", False)
+    return h
+
+
 def initial_state(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     """State (pos (3,), vel (3,)) at step 0: the start, or with eq. (5) the start moved one step at constant velocity."""
     p0 = np.asarray(scenario.start_pos_m, float)

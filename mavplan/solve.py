@@ -88,8 +88,7 @@ def run_highs(model: milp.Model, time_limit_s: float, progress: Progress | None 
     """Solve ``model`` with HiGHS (single thread, log off) within ``time_limit_s``; never raises on status."""
     import highspy
 
-    h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
+    h = milp.new_highs()
     h.setOptionValue("threads", THREADS)
     h.setOptionValue("random_seed", 0)
     h.setOptionValue("mip_rel_gap", MIP_REL_GAP)
@@ -221,7 +220,10 @@ def plan(scenario: Scenario, time_limit_s: float = 60.0, formulation: str = "mav
          *, stats: Callable[[dict], None] | None = None) -> Trajectory:
     """Plan, verify and return the trajectory of ``scenario``.
 
-    Raises ``InfeasibleError`` (goal out of reach, or HiGHS proved infeasibility), ``NoSolutionError`` (no
+    ``formulation="mavplan"``: the exact branch and bound of ``mavplan.branch`` (per-axis LP relaxations,
+    branching on arrival step and box faces), falling back to HiGHS's MILP on the tightened model when it has no
+    plan after ``FALLBACK_FRACTION`` of the time; ``"paper"``: the literal MILP solved by HiGHS.
+    Raises ``InfeasibleError`` (goal out of reach, or infeasibility proved), ``NoSolutionError`` (no
     feasible point within ``time_limit_s``) or ``UnsafePlanError`` (a plan failed verification).  ``stats``
     receives a dict of model sizes and times (for the benchmark).
     """
@@ -229,42 +231,87 @@ def plan(scenario: Scenario, time_limit_s: float = 60.0, formulation: str = "mav
 
     if formulation not in milp.FORMULATIONS:
         raise MavplanError(f"unknown formulation {formulation!r}")
+    if not time_limit_s > 0:
+        raise MavplanError(f"time limit must be > 0 s, got {time_limit_s}")
     t0 = time.monotonic()
     deadline = t0 + time_limit_s
     progress = Progress(quiet, f"{scenario.name}: ", t0=t0)
     steps = reachability_check(scenario)
     intersample: set[tuple[int, int]] = set()
-    info: dict = {"formulation": formulation}
+    info: dict = {"formulation": formulation, "n_steps": scenario.planner.n_steps, "lazy_rounds": 0}
     for _round in range(MAX_LAZY_ROUNDS + 1):
-        if formulation == "paper":
-            model = milp.build(scenario, "paper", intersample=frozenset(intersample))
-        else:
-            try:
-                model = milp.build(scenario, "mavplan", arrival_steps=steps, intersample=frozenset(intersample))
-            except ValueError as exc:
-                raise InfeasibleError(f"{scenario.name}: infeasible before solving: {exc}") from None
-        info.update(n_steps=scenario.planner.n_steps, n_cols=model.layout.n_cols, n_binaries=model.n_binaries,
-                    n_rows=model.n_rows)
         remaining = deadline - time.monotonic()
         if remaining <= 0:
             raise NoSolutionError(f"{scenario.name}: no feasible plan found within the time limit of {time_limit_s:g} s")
-        res = run_highs(model, remaining, progress)
-        info.update(first_feasible_s=None if res.first_feasible_s is None else
-                    res.first_feasible_s + (time.monotonic() - t0 - res.time_s))
-        _raise_for(scenario, res, time_limit_s)
-        traj = to_trajectory(scenario, model, res, "optimal" if res.status == "optimal" else "feasible",
-                             time.monotonic() - t0)
+        if formulation == "paper":
+            traj = _solve_milp(scenario, "paper", steps, frozenset(intersample), remaining, progress, info, t0,
+                               time_limit_s)
+        else:
+            traj = _solve_search(scenario, steps, frozenset(intersample), remaining, progress, info, t0,
+                                 time_limit_s)
         rep = verify.verify(scenario, traj)
         if rep.ok:
             info.update(objective=traj.objective, gap=traj.mip_gap, status=traj.status,
-                        solve_time_s=traj.solve_time_s, proof_s=traj.solve_time_s if traj.status == "optimal" else None)
+                        solve_time_s=traj.solve_time_s,
+                        proof_s=traj.solve_time_s if traj.status == "optimal" else None)
             if stats is not None:
                 stats(info)
             return traj
         new = set(rep.cuts) - intersample
         if not new or len(rep.cuts) != len(rep.problems):
             raise UnsafePlanError(f"{scenario.name}: plan fails the safety verification: {rep.problems[0]}")
-        progress.say(f"{len(new)} segment(s) cut a box between steps; adding inter-sample rows and solving again",
-                     force=True)
+        progress.say(f"{len(new)} segment(s) cut a box between steps; adding inter-sample constraints and "
+                     "solving again", force=True)
         intersample |= new
+        info["lazy_rounds"] += 1
     raise UnsafePlanError(f"{scenario.name}: plan still cuts a box between steps after {MAX_LAZY_ROUNDS} rounds")
+
+
+FALLBACK_FRACTION = 0.4
+"""Share of the time limit after which a search with no plan yet hands over to HiGHS's MILP."""
+
+
+def _solve_milp(scenario: Scenario, formulation: str, steps: tuple[int, ...], intersample: frozenset,
+                remaining: float, progress: Progress, info: dict, t0: float, time_limit_s: float) -> Trajectory:
+    try:
+        model = milp.build(scenario, formulation, arrival_steps=None if formulation == "paper" else steps,
+                           intersample=intersample)
+    except ValueError as exc:
+        raise InfeasibleError(f"{scenario.name}: infeasible before solving: {exc}") from None
+    info.update(n_cols=model.layout.n_cols, n_binaries=model.n_binaries, n_rows=model.n_rows)
+    started = time.monotonic()
+    res = run_highs(model, remaining, progress)
+    if res.first_feasible_s is not None and info.get("first_feasible_s") is None:
+        info["first_feasible_s"] = started - t0 + res.first_feasible_s
+    _raise_for(scenario, res, time_limit_s)
+    return to_trajectory(scenario, model, res, "optimal" if res.status == "optimal" else "feasible",
+                         time.monotonic() - t0)
+
+
+def _solve_search(scenario: Scenario, steps: tuple[int, ...], intersample: frozenset, remaining: float,
+                  progress: Progress, info: dict, t0: float, time_limit_s: float) -> Trajectory:
+    from mavplan import branch
+
+    n = scenario.planner.n_steps
+    started = time.monotonic()
+    res = branch.search(scenario, steps, remaining, rel_gap=MIP_REL_GAP, segments=intersample, progress=progress,
+                        give_up_without_plan_s=FALLBACK_FRACTION * time_limit_s)
+    info.update(n_cols=3 * (4 * n + 2), n_binaries=0, n_rows=3 * (2 * n + 1), nodes=res.nodes,
+                method="branch-and-bound on per-axis LPs")
+    if res.first_feasible_s is not None and info.get("first_feasible_s") is None:
+        info["first_feasible_s"] = started - t0 + res.first_feasible_s
+    if res.acc is None:
+        if res.proven:
+            raise InfeasibleError(f"{scenario.name}: proved infeasible: no plan avoids the boxes within the "
+                                  "limits and the horizon")
+        left = time_limit_s - (time.monotonic() - t0)
+        if left > 0.05 * time_limit_s:
+            progress.say("no plan from the search yet; handing over to HiGHS's MILP", force=True)
+            info["method"] = "HiGHS MILP (fallback)"
+            return _solve_milp(scenario, "mavplan", steps, intersample, left, progress, info, t0, time_limit_s)
+        raise NoSolutionError(f"{scenario.name}: no feasible plan found within the time limit of {time_limit_s:g} s")
+    pos, vel = integrate(scenario, res.acc)
+    dt = scenario.planner.dt_s
+    status = "optimal" if res.proven and res.gap <= MIP_REL_GAP else "feasible"
+    return Trajectory(dt * np.arange(n + 1), pos, vel, res.acc, int(res.arrival_step), dt,
+                      float(np.sum(np.abs(res.acc))), float(res.gap), float(time.monotonic() - t0), status)

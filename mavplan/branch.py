@@ -1,0 +1,198 @@
+"""Exact branch and bound over the arrival step and the box faces, on per-axis LP relaxations (HiGHS LPs).
+
+Why it works: Σ|a| is a sum over the axes, and once the obstacles are dropped each axis is an independent
+small LP (``reach.AxisLP``).  A node of the search is (arrival step K, per-step position bounds); its relaxation
+is the three axis LPs within those bounds, whose optimal costs add up to a lower bound of every plan in the node.
+If the three optimal profiles together keep every step outside every inflated box, they *are* a plan of the
+paper's problem and that node is solved.  Otherwise some step k lies inside inflated box b, and every plan of
+the node has step k beyond one of b's faces: one child per face, with that face as a bound of step k (the
+children cover the node, so nothing is lost).  A child differs from its parent on one axis only, so it costs
+one small LP.  Best-first order by lower bound; the search stops when the best open bound reaches the incumbent
+within the relative gap, which proves the incumbent optimal for the paper's problem (eqs. 6, 11, 14, 15 with
+Σβ = 1), arrival at any step 1..N.
+
+Inter-sample pairs (k, b) (added after a verification found a cut) demand that steps k and k+1 both lie
+beyond one common face of inflated box b; they are branched on in the same way.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mavplan import milp, reach
+from mavplan.scenario import Scenario
+
+TOL_M = 1e-6
+
+
+@dataclass(order=True)
+class _Node:
+    lb: float
+    tiebreak: float
+    K: int = field(compare=False)
+    lo: np.ndarray = field(compare=False)
+    hi: np.ndarray = field(compare=False)
+    costs: list = field(compare=False)
+    xs: list = field(compare=False)
+
+
+@dataclass
+class SearchResult:
+    """The best plan found (acc (N, 3), arrival step) or None, its cost, the proved lower bound and counters."""
+
+    acc: np.ndarray | None
+    arrival_step: int | None
+    objective: float
+    lower_bound: float
+    proven: bool
+    nodes: int
+    first_feasible_s: float | None
+    time_s: float
+
+    @property
+    def gap(self) -> float:
+        if self.acc is None or not math.isfinite(self.objective):
+            return math.inf
+        if self.objective <= 1e-9:
+            return 0.0
+        return max(0.0, (self.objective - self.lower_bound) / self.objective)
+
+
+def _violation(scenario: Scenario, pos: np.ndarray, segments: frozenset[tuple[int, int]]
+               ) -> tuple[str, int, int] | None:
+    """The worst offence of positions (N+1, 3): ("step", k, b) inside an inflated box, or ("seg", k, b)."""
+    best = None
+    best_depth = 0.0
+    for b, box in enumerate(scenario.inflated_obstacles):
+        lo = np.asarray(box.min_m)
+        hi = np.asarray(box.max_m)
+        depth = np.min(np.minimum(pos - lo, hi - pos), axis=1)  # (N+1,) > 0 inside
+        k = int(np.argmax(depth))
+        if depth[k] > TOL_M and depth[k] > best_depth:
+            best, best_depth = ("step", k, b), float(depth[k])
+    if best is not None:
+        return best
+    for k, b in sorted(segments):
+        if k + 1 >= pos.shape[0]:
+            continue
+        box = scenario.inflated_obstacles[b]
+        ok = False
+        for i, sg in milp.FACES:
+            if sg > 0:
+                ok = pos[k, i] >= box.max_m[i] - TOL_M and pos[k + 1, i] >= box.max_m[i] - TOL_M
+            else:
+                ok = pos[k, i] <= box.min_m[i] + TOL_M and pos[k + 1, i] <= box.min_m[i] + TOL_M
+            if ok:
+                break
+        if not ok:
+            return ("seg", k, b)
+    return None
+
+
+def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, rel_gap: float = 1e-4,
+           segments: frozenset[tuple[int, int]] = frozenset(), progress=None,  # noqa: ANN001
+           max_nodes: int = 2_000_000, give_up_without_plan_s: float = math.inf) -> SearchResult:
+    """Best-first search of the paper's problem over arrival steps ``steps``; see the module docstring."""
+    t0 = time.monotonic()
+    deadline = t0 + time_limit_s
+    base = milp.forward_bounds(scenario).intersect(milp.box_bounds(scenario))
+    goal = np.asarray(scenario.goal_pos_m, float)
+    axes = [reach.AxisLP(scenario, i, None, base) for i in range(3)]
+    boxes = scenario.inflated_obstacles
+    P = axes[0].P
+    n = scenario.planner.n_steps
+    ub = math.inf
+    best_acc: np.ndarray | None = None
+    best_K: int | None = None
+    first: float | None = None
+    heap: list[_Node] = []
+    counter = 0
+    unknown = False
+
+    def evaluate(K: int, lo: np.ndarray, hi: np.ndarray, costs: list, xs: list, redo: tuple[int, ...]
+                 ) -> _Node | None:
+        nonlocal counter, unknown
+        costs = list(costs)
+        xs = list(xs)
+        for i in redo:
+            r = axes[i].relax(lo[:, i], hi[:, i])
+            if r is None:
+                return None
+            costs[i], xs[i] = r
+            if xs[i] is None:
+                unknown = True
+                return None
+        lb = float(sum(costs))
+        if lb >= ub - rel_gap * max(abs(ub), 1e-9):
+            return None
+        counter += 1
+        return _Node(lb, -counter, K, lo, hi, costs, xs)  # ties: newest (deepest) first
+
+    for K in steps:
+        lo, hi = base.pos_lo_m.copy(), base.pos_hi_m.copy()
+        if np.any(goal < lo[K] - 1e-9) or np.any(goal > hi[K] + 1e-9):
+            continue
+        lo[K], hi[K] = goal, goal
+        if reach.force_faces(scenario, lo, hi) is None:
+            continue
+        node = evaluate(K, lo, hi, [0.0] * 3, [None] * 3, (0, 1, 2))
+        if node is not None:
+            heapq.heappush(heap, node)
+
+    nodes = 0
+    last_report = -math.inf
+    while heap:
+        now = time.monotonic()
+        if nodes >= max_nodes or now > deadline or (best_acc is None and now - t0 > give_up_without_plan_s):
+            break
+        node = heapq.heappop(heap)
+        if node.lb >= ub - rel_gap * max(abs(ub), 1e-9):
+            heap.clear()
+            break
+        nodes += 1
+        pos = np.stack([node.xs[i][P:P + n + 1] for i in range(3)], axis=1)
+        bad = _violation(scenario, pos, segments)
+        if bad is None:
+            acc = np.stack([node.xs[i][axes[i].AP:axes[i].AP + n] - node.xs[i][axes[i].AM:axes[i].AM + n]
+                            for i in range(3)], axis=1)
+            cost = float(np.sum(np.abs(acc)))
+            if cost < ub:
+                ub, best_acc, best_K = cost, acc, node.K
+                if first is None:
+                    first = time.monotonic() - t0
+                if progress is not None:
+                    progress.say(f"new incumbent {ub:.4f} (arrival step {best_K})", force=True)
+            continue
+        kind, k, b = bad
+        box = boxes[b]
+        ks = (k,) if kind == "step" else (k, k + 1)
+        for i, sg in milp.FACES:
+            lo, hi = node.lo.copy(), node.hi.copy()
+            face = box.max_m[i] if sg > 0 else box.min_m[i]
+            for kk in ks:
+                if sg > 0:
+                    lo[kk, i] = max(lo[kk, i], face)
+                else:
+                    hi[kk, i] = min(hi[kk, i], face)
+            if any(lo[kk, i] > hi[kk, i] + 1e-9 for kk in ks):
+                continue
+            child = evaluate(node.K, lo, hi, node.costs, node.xs, (i,))
+            if child is not None:
+                heapq.heappush(heap, child)
+        now = time.monotonic()
+        if progress is not None and now - last_report >= 1.0:
+            last_report = now
+            lb = heap[0].lb if heap else ub
+            inc = f"{ub:.4f}" if math.isfinite(ub) else "none"
+            gap = f"{(ub - lb) / ub:.2%}" if math.isfinite(ub) and ub > 0 else "-"
+            progress.say(f"incumbent {inc}, bound {lb:.4f}, gap {gap}, nodes {nodes}, open {len(heap)}")
+    open_lb = min((nd.lb for nd in heap), default=math.inf)
+    proven = not heap and not unknown
+    lower = min(open_lb, ub) if not unknown else 0.0
+    return SearchResult(best_acc, best_K, ub, lower, proven and best_acc is not None, nodes, first,
+                        time.monotonic() - t0)
