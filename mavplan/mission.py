@@ -435,7 +435,8 @@ def ardupilot_params(scenario: Scenario, sel: Selection, wp_radius_m: int, loite
 
     * AIRSPEED_CRUISE: mean planned speed (TECS holds it; the plan has no wind).
     * AIRSPEED_MAX: at least the fastest planned speed, so ArduPlane does not clamp the cruise speed.
-    * WP_RADIUS: the fitted acceptance radius (also caps the L1 turn anticipation, so corners are not cut).
+    * WP_RADIUS: the median fitted acceptance radius (it also caps the L1 turn anticipation, so corners
+      are not cut).
     * NAVL1_PERIOD: proportional to the median leg time, 6 s per second of leg (L1 distance ≈ 1.4 legs at
       NAVL1_DAMPING 0.75), within 5–20 s.
     * TECS_HDEM_TCONST: the height-demand filter lags a climb of rate w by w·τ; τ is chosen so the lag at
@@ -482,7 +483,7 @@ def _fit_radius(legs_m: np.ndarray) -> np.ndarray:
     left = np.concatenate([[np.inf], legs_m])
     right = np.concatenate([legs_m, [np.inf]])
     shorter = np.minimum(left, right)
-    return np.clip(np.round(0.25 * shorter), 2, 50).astype(int)
+    return np.clip(np.floor(0.25 * shorter + 0.5), 2, 50).astype(int)
 
 
 class _Items:
@@ -612,7 +613,7 @@ def plan_mission(scenario: Scenario, traj: Trajectory, options: MissionOptions =
 
     params: tuple[tuple[str, float], ...] = ()
     if o.autopilot == "ardupilot":
-        params = ardupilot_params(scenario, sel, int(np.min(radii)), loiter_r, o.end)
+        params = ardupilot_params(scenario, sel, int(np.floor(np.median(radii) + 0.5)), loiter_r, o.end)
     mission = mi.Mission(items=tuple(out.items), home_lat_deg=home_lat, home_lon_deg=home_lon,
                          home_alt_amsl_m=home_alt, autopilot=o.autopilot, fence=fence, params=params)
 

@@ -1,0 +1,348 @@
+"""Trajectory → mission: safe straight legs, close to the plan, ending on the goal; the items a fixed-wing needs."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from mavplan import items as mi
+from mavplan.errors import InputError, UnsafePlanError
+from mavplan.geometry import points_inside, segment_intersects_box
+from mavplan.mission import (MissionOptions, _corner_detour, build_mission, mission_enu, mission_from_plan_file,
+                             plan_mission, positional_items, select_waypoints)
+from mavplan.scenario import Box, Origin
+from mavplan.trajectory import plan_to_json
+
+from synthetic_mission import dense_trajectory, distance_to_polyline, integrate, swerve
+
+
+def _legs(points):
+    return list(zip(points[:-1], points[1:]))
+
+
+def _flown(mission, scenario):
+    """ENU corners of the legs the aircraft flies (the loiter centre is not a leg end)."""
+    pts = [p for it, p in zip(positional_items(mission), mission_enu(mission, scenario.origin))
+           if it.command != mi.CMD_NAV_LOITER_UNLIM]
+    return np.array(pts)
+
+
+def _assert_legs_clear(points, boxes, tol_m=0.0):
+    for a, b in _legs(points):
+        for box in boxes:
+            assert not segment_intersects_box(a, b, box, tol_m=tol_m), (a, b, box)
+
+
+# ------------------------------------------------------------------------------------ waypoint choice
+
+
+def test_the_straight_line_would_hit_the_box_but_every_leg_clears_it():
+    scenario, traj = swerve()
+    box = scenario.inflated_obstacles[0]
+    assert segment_intersects_box(np.array(scenario.start_pos_m), np.array(scenario.goal_pos_m), box)
+    for spacing in (1.0, 0.0):
+        mission = build_mission(scenario, traj, MissionOptions(spacing_s=spacing))
+        flown = _flown(mission, scenario)
+        _assert_legs_clear(flown, scenario.inflated_obstacles, tol_m=0.01)  # degE7 rounding: mm
+        np.testing.assert_allclose(flown[0], scenario.start_pos_m, atol=0.01)
+        np.testing.assert_allclose(flown[-1], scenario.goal_pos_m, atol=0.01)
+
+
+def test_selection_ends_exactly_on_the_goal_and_starts_on_the_start():
+    scenario, traj = swerve()
+    sel = select_waypoints(scenario, traj)
+    assert tuple(sel.points_m[-1]) == scenario.goal_pos_m
+    assert tuple(sel.points_m[0]) == scenario.start_pos_m
+
+
+@pytest.mark.parametrize("tolerance_m", [0.3, 1.0, 2.0, 5.0])
+def test_every_point_of_the_continuous_trajectory_is_within_tolerance_of_the_legs(tolerance_m):
+    scenario, traj = swerve()
+    sel = select_waypoints(scenario, traj, tolerance_m=tolerance_m, spacing_s=0)
+    dist = distance_to_polyline(dense_trajectory(traj), sel.points_m)
+    assert float(dist.max()) <= tolerance_m + 1e-9
+    assert float(sel.deviation_m.max()) <= tolerance_m + 1e-9
+    assert float(dist.max()) <= float(sel.deviation_m.max()) + 1e-9  # the bound bounds
+
+
+def test_looser_tolerance_or_spacing_never_needs_more_waypoints():
+    scenario, traj = swerve()
+    counts = [len(select_waypoints(scenario, traj, tolerance_m=tol, spacing_s=0).index) for tol in (0.2, 0.5, 1, 2, 4)]
+    assert counts == sorted(counts, reverse=True) and counts[0] > counts[-1]
+    spaced = [len(select_waypoints(scenario, traj, spacing_s=s).index) for s in (0.5, 1.0, 2.0, 0)]
+    assert spaced == sorted(spaced, reverse=True) and spaced[0] > spaced[-1]
+
+
+def test_spacing_bounds_the_planned_time_between_waypoints():
+    scenario, traj = swerve()
+    sel = select_waypoints(scenario, traj, spacing_s=1.0)
+    gaps = np.diff(sel.t_s[sel.index])
+    assert float(gaps.max()) <= 1.0 + 1e-9
+    # fewest waypoints: 15 s at ≤ 6 steps (0.9 s) per leg needs ceil(100/6) = 17 legs
+    assert len(sel.index) - 1 == math.ceil(traj.arrival_step / 6)
+
+
+def test_default_tolerance_is_the_safety_margin():
+    scenario, traj = swerve(margin_m=0.5)
+    sel = select_waypoints(scenario, traj, spacing_s=0)
+    assert float(sel.deviation_m.max()) <= 0.5
+    sel_wide = select_waypoints(scenario, traj, tolerance_m=2.0, spacing_s=0)
+    assert len(sel_wide.index) < len(sel.index)
+
+
+def test_corner_detour_keeps_both_legs_outside_the_box():
+    box = Box((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+    a, b = np.array([0.9, 1.05, 0.5]), np.array([1.05, 0.9, 0.5])
+    assert segment_intersects_box(a, b, box)  # both ends outside, the chord clips the corner
+    c = _corner_detour(a, b, box)
+    assert not segment_intersects_box(a, c, box) and not segment_intersects_box(c, b, box)
+    assert _corner_detour(np.array([-1, 0.5, 0.5]), np.array([2, 0.5, 0.5]), box) is None  # straight through
+
+
+def test_a_plan_clipping_an_inflated_corner_between_samples_still_gives_clear_legs():
+    # Coarse steps (1.5 s): the samples stay outside the inflated box, the chords between them clip its corners.
+    scenario, traj = swerve(dt=1.5)
+    scenario = dataclasses.replace(scenario, obstacles=(Box((80.0, -20.0, -10.0), (100.0, 15.0, 50.0)),))
+    box = scenario.inflated_obstacles[0]
+    assert not np.any(points_inside(traj.pos_m, box))
+    clipped = [k for k in range(traj.n_steps) if segment_intersects_box(traj.pos_m[k], traj.pos_m[k + 1], box)]
+    assert len(clipped) == 2
+    build = plan_mission(scenario, traj)
+    _assert_legs_clear(_flown(build.mission, scenario), scenario.inflated_obstacles, tol_m=0.01)
+    assert len(build.selection.path_m) == len(traj.pos_m) + 2  # one corner point per clipped step
+    dist = distance_to_polyline(dense_trajectory(traj), build.selection.points_m)
+    assert float(dist.max()) <= float(build.selection.deviation_m.max()) + 1e-9
+
+
+def test_a_plan_through_a_box_is_refused():
+    scenario, traj = swerve()
+    inside = dataclasses.replace(scenario, obstacles=(Box((80.0, 10.0, -10.0), (100.0, 30.0, 50.0)),))
+    with pytest.raises(UnsafePlanError, match="obstacles\\[0\\]"):
+        build_mission(inside, traj)
+
+
+# ------------------------------------------------------------------------------------------- items
+
+
+def test_ardupilot_mission_has_home_at_seq_0_then_speed_then_waypoints_then_loiter():
+    scenario, traj = swerve()
+    m = build_mission(scenario, traj)
+    assert m.autopilot == "ardupilot"
+    assert [it.seq for it in m.items] == list(range(len(m.items)))
+    home = m.items[0]
+    assert (home.command, home.frame) == (mi.CMD_NAV_WAYPOINT, mi.FRAME_GLOBAL)
+    assert (home.x_lat_e7, home.y_lon_e7, home.z_alt_m) == (-353632610, 1491652300, 584.0)
+    assert m.items[1].command == mi.CMD_DO_CHANGE_SPEED
+    assert m.items[-1].command == mi.CMD_NAV_LOITER_UNLIM
+    wps = m.items[2:-1]
+    assert all(it.command == mi.CMD_NAV_WAYPOINT and it.frame == mi.FRAME_GLOBAL_RELATIVE_ALT_INT for it in wps)
+    assert all(it.param2 == int(it.param2) and 2 <= it.param2 <= 50 for it in wps)  # whole metres (ArduPlane)
+
+
+def test_px4_mission_has_no_home_item_and_no_parameter_file():
+    scenario, traj = swerve()
+    ap = build_mission(scenario, traj)
+    px4 = build_mission(scenario, traj, MissionOptions(autopilot="px4"))
+    assert px4.items[0].command == mi.CMD_DO_CHANGE_SPEED and px4.items[0].seq == 0
+    assert [dataclasses.replace(it, seq=0) for it in px4.items] == [dataclasses.replace(it, seq=0) for it in ap.items[1:]]
+    assert px4.params == ()
+
+
+def test_change_speed_and_cruise_airspeed_are_the_mean_planned_speed():
+    scenario, traj = swerve()
+    m = build_mission(scenario, traj)
+    mean = float(np.mean(np.linalg.norm(np.diff(traj.pos_m, axis=0), axis=1) / traj.dt_s))
+    speed = m.items[1]
+    assert (speed.param1, speed.param3) == (0.0, -1.0)  # airspeed; throttle unchanged
+    assert speed.param2 == pytest.approx(mean, abs=0.05)
+    assert dict(m.params)["AIRSPEED_CRUISE"] == speed.param2
+
+
+def test_speed_steps_add_change_speed_items_where_the_plan_speeds_up():
+    acc = np.tile([1.0, 0.0, 0.0], (100, 1))  # 12 → 27 m/s along x
+    traj = integrate([0.0, 0.0, 30.0], [12.0, 0.0, 0.0], acc, 0.15)
+    scenario, _ = swerve()
+    scenario = dataclasses.replace(scenario, obstacles=(), start_vel_m_s=(12.0, 0.0, 0.0),
+                                   goal_pos_m=tuple(traj.pos_m[-1]), start_pos_m=(0.0, 0.0, 30.0))
+    m = build_mission(scenario, traj, MissionOptions(speed_step_m_s=2.0))
+    speeds = [it.param2 for it in m.items if it.command == mi.CMD_DO_CHANGE_SPEED]
+    assert len(speeds) >= 5 and speeds[1:] == sorted(speeds[1:])
+    assert np.all(np.abs(np.diff(speeds[1:])) > 2.0)
+
+
+def test_loiter_circle_passes_through_the_goal_and_clears_the_boxes():
+    scenario, traj = swerve()
+    build = plan_mission(scenario, traj)
+    loiter = build.mission.items[-1]
+    r = abs(loiter.param3)
+    center = mission_enu(build.mission, scenario.origin)[-1]
+    goal = np.array(scenario.goal_pos_m)
+    assert float(np.linalg.norm((center - goal)[:2])) == pytest.approx(r, abs=0.5)
+    ang = np.linspace(0, 2 * np.pi, 2000)
+    ring = np.column_stack([center[0] + r * np.cos(ang), center[1] + r * np.sin(ang), np.full_like(ang, goal[2])])
+    for box in scenario.inflated_obstacles:
+        assert not np.any(points_inside(ring, box))
+    assert dict(build.mission.params)["WP_LOITER_RAD"] == r
+
+
+def test_loiter_that_cannot_clear_is_refused():
+    scenario, traj = swerve()
+    walls = (Box((215.0, -200.0, -10.0), (400.0, -6.0, 50.0)), Box((215.0, 6.0, -10.0), (400.0, 200.0, 50.0)),
+             Box((235.0, -6.0, -10.0), (400.0, 6.0, 50.0)))
+    boxed = dataclasses.replace(scenario, obstacles=scenario.obstacles + walls)
+    with pytest.raises(UnsafePlanError, match="loiter"):
+        build_mission(boxed, traj, MissionOptions(loiter_radius_m=60))
+
+
+def _climb(margin_m: float = 2.0, climb_m_s: float = 3.0, boxes=()):
+    """(Scenario, Trajectory): a steady straight climb east from (0, 0, 10) m, 15 s at 15 m/s."""
+    traj = integrate([0.0, 0.0, 10.0], [15.0, 0.0, climb_m_s], np.zeros((100, 3)), 0.15)
+    scenario, _ = swerve()
+    planner = dataclasses.replace(scenario.planner, safety_margin_m=margin_m)
+    return dataclasses.replace(scenario, obstacles=tuple(boxes), start_vel_m_s=(15.0, 0.0, climb_m_s),
+                               goal_pos_m=tuple(traj.pos_m[-1]), planner=planner), traj
+
+
+def test_rtl_end_returns_at_goal_height_when_the_way_home_is_clear():
+    scenario, traj = _climb(boxes=(Box((100.0, 20.0, 0.0), (120.0, 40.0, 80.0)),))
+    m = build_mission(scenario, traj, MissionOptions(end="rtl"))
+    assert m.items[-1].command == mi.CMD_NAV_RETURN_TO_LAUNCH
+    assert dict(m.params)["RTL_ALTITUDE"] == -1.0
+
+
+def test_rtl_through_a_box_is_refused():
+    scenario, traj = swerve()  # home is behind the block the plan swerves around
+    with pytest.raises(UnsafePlanError, match="RTL .* obstacles\\[0\\]"):
+        build_mission(scenario, traj, MissionOptions(end="rtl"))
+
+
+def test_landing_sequence_lands_at_home_with_clear_legs():
+    scenario, traj = swerve()
+    m = build_mission(scenario, traj, MissionOptions(end="land"))
+    assert [it.command for it in m.items[-3:]] == [mi.CMD_DO_LAND_START, mi.CMD_NAV_WAYPOINT, mi.CMD_NAV_LAND]
+    land = m.items[-1]
+    assert (land.x_lat_e7, land.y_lon_e7, land.z_alt_m) == (m.items[0].x_lat_e7, m.items[0].y_lon_e7, 0.0)
+    flown = _flown(m, scenario)
+    _assert_legs_clear(flown, scenario.inflated_obstacles, tol_m=0.01)
+    approach = flown[-2]
+    glide = math.degrees(math.atan2(approach[2], float(np.linalg.norm(approach[:2]))))
+    assert glide == pytest.approx(5.0, abs=0.1)
+
+
+def test_takeoff_lead_in_brings_the_aircraft_onto_the_start_heading():
+    scenario, traj = swerve()
+    build = plan_mission(scenario, traj, MissionOptions(takeoff=True))
+    m = build.mission
+    assert m.items[1].command == mi.CMD_NAV_TAKEOFF and m.items[1].z_alt_m == pytest.approx(20.0, abs=0.01)
+    enu = mission_enu(m, scenario.origin)
+    lead = enu[1:4]  # after the take-off item: three lead-in points, then the start
+    start = np.array(scenario.start_pos_m)
+    np.testing.assert_allclose(enu[4], start, atol=0.01)
+    assert float(np.linalg.norm((start - lead[0])[:2])) == pytest.approx(400.0, abs=0.01)
+    heading = (start - lead)[:, :2] / np.linalg.norm((start - lead)[:, :2], axis=1)[:, None]
+    np.testing.assert_allclose(heading, np.tile([1.0, 0.0], (3, 1)), atol=1e-4)  # along the start velocity (degE7: mm)
+    assert np.all(np.diff(lead[:, 2]) <= 1e-9)  # descending from the take-off height onto the start height
+    _assert_legs_clear(build.flown_m, scenario.inflated_obstacles)
+
+
+def test_lead_in_through_a_box_is_refused():
+    scenario, traj = swerve()
+    behind = dataclasses.replace(scenario, obstacles=scenario.obstacles + (Box((-250.0, -5.0, 0.0), (-200.0, 5.0, 40.0)),))
+    with pytest.raises(UnsafePlanError, match="lead-in"):
+        build_mission(behind, traj, MissionOptions(takeoff=True))
+    build_mission(behind, traj)  # without take-off the box behind the start does not matter
+
+
+def test_item_limit_is_refused_with_a_clear_error():
+    scenario, traj = swerve()
+    n = len(build_mission(scenario, traj).items)
+    build_mission(scenario, traj, MissionOptions(max_items=n))
+    with pytest.raises(InputError, match=f"{n} items, more than the limit of {n - 1}"):
+        build_mission(scenario, traj, MissionOptions(max_items=n - 1))
+
+
+# ------------------------------------------------------------------------------------- parameters
+
+
+def test_parameters_follow_the_plan_and_the_sitl_measurements():
+    scenario, traj = swerve(speed_m_s=22.0, dt=0.15)
+    m = build_mission(scenario, traj)
+    p = dict(m.params)
+    radii = [it.param2 for it in m.items if it.command == mi.CMD_NAV_WAYPOINT][1:]
+    assert p["WP_RADIUS"] == float(np.floor(np.median(radii) + 0.5))
+    # 1 s spacing at ~22 m/s: the values measured best in ArduPlane SITL (radius 5 m, L1 period 6 s)
+    assert p["WP_RADIUS"] == 5 and p["NAVL1_PERIOD"] in (5.5, 6.0)
+    assert p["TECS_SPDWEIGHT"] == 0.5
+    assert p["AIRSPEED_MAX"] >= p["AIRSPEED_CRUISE"]
+    long_legs = dict(build_mission(scenario, traj, MissionOptions(spacing_s=0)).params)
+    assert long_legs["NAVL1_PERIOD"] > p["NAVL1_PERIOD"] and long_legs["WP_RADIUS"] > p["WP_RADIUS"]
+
+
+def test_height_demand_filter_lag_fits_in_a_quarter_of_the_margin_on_climbs():
+    scenario, traj = _climb(margin_m=10.0, climb_m_s=3.0)
+    p = dict(build_mission(scenario, traj).params)
+    assert 0.5 < p["TECS_HDEM_TCONST"] and 3.0 * p["TECS_HDEM_TCONST"] <= 0.25 * 10.0
+    assert p["TECS_CLMB_MAX"] == 5.0  # 1.2 × 3 m/s is below ArduPlane's default
+    steep = dict(build_mission(*_climb(margin_m=2.0, climb_m_s=8.0)).params)
+    assert steep["TECS_HDEM_TCONST"] == 0.5 and steep["TECS_CLMB_MAX"] >= 1.2 * 8.0
+
+
+# ------------------------------------------------------------------------------------- bad values
+
+
+@pytest.mark.parametrize("options, match", [
+    (MissionOptions(autopilot="apm"), "autopilot"),
+    (MissionOptions(end="crash"), "end behaviour"),
+    (MissionOptions(tolerance_m=-1.0), "tolerance_m"),
+    (MissionOptions(spacing_s=float("nan")), "spacing_s"),
+    (MissionOptions(lead_in_m=0.0), "lead_in_m"),
+    (MissionOptions(acceptance_radius_m=300.0), "acceptance_radius_m"),
+    (MissionOptions(max_items=1), "max_items"),
+    (MissionOptions(loiter_radius_m=float("inf")), "loiter_radius_m"),
+])
+def test_bad_options_are_refused(options, match):
+    scenario, traj = swerve()
+    with pytest.raises(InputError, match=match):
+        build_mission(scenario, traj, options)
+
+
+def test_non_finite_trajectory_and_null_island_are_refused():
+    scenario, traj = swerve()
+    pos = traj.pos_m.copy()
+    pos[5, 0] = np.nan
+    with pytest.raises(InputError, match="non-finite"):
+        build_mission(scenario, dataclasses.replace(traj, pos_m=pos))
+    with pytest.raises(InputError, match="0,0"):
+        build_mission(dataclasses.replace(scenario, origin=Origin(0.0, 0.0, 0.0)), traj)
+    far = traj.pos_m.copy()
+    far[traj.arrival_step] += 1.0
+    with pytest.raises(InputError, match="from the goal"):
+        build_mission(scenario, dataclasses.replace(traj, pos_m=far))
+
+
+def test_mission_from_plan_file(tmp_path):
+    scenario, traj = swerve()
+    f = tmp_path / "plan.json"
+    f.write_text(plan_to_json(scenario, traj))
+    assert mission_from_plan_file(f) == build_mission(scenario, traj)
+
+
+# ------------------------------------------------------------------------------- the paper missions
+
+
+def test_every_leg_of_the_paper_missions_clears_the_real_and_inflated_boxes(paper_plan):
+    scenario, traj = paper_plan
+    for options in (MissionOptions(), MissionOptions(spacing_s=0), MissionOptions(takeoff=True, end="land")):
+        build = plan_mission(scenario, traj, options)
+        flown = _flown(build.mission, scenario)
+        if options.takeoff:
+            flown = np.vstack([np.zeros(3), flown])
+        _assert_legs_clear(flown, scenario.obstacles)
+        _assert_legs_clear(flown, scenario.inflated_obstacles, tol_m=0.01)
+        np.testing.assert_allclose(build.selection.points_m[-1], scenario.goal_pos_m, atol=0)
+        dist = distance_to_polyline(dense_trajectory(traj), build.selection.points_m)
+        assert float(dist.max()) <= scenario.planner.safety_margin_m + 1e-9
+        assert build.min_leg_clearance_m > 0
