@@ -1,0 +1,244 @@
+"""Pure checks of a flown track (``FlightLog``) against its scenario → a frozen ``ValidationReport``.
+
+The verdict FAILS when the track, at its full rate (100 Hz), enters a real (not inflated) box, goes
+below the ground (z < 0, the home's height) or below the scenario's floor, does not reach the goal's
+waypoint, or stalls.  Accelerations beyond the stated tolerance are reported (``acc_within_tolerance``,
+``warnings``) and fail the verdict only with ``strict_acc`` — ArduPlane's stepwise altitude targets make
+±3 m/s² vertical pulses at each waypoint on any climb, which is how the real autopilot flies.  Accelerations are measured on the *path*: the
+ENU ground velocity differentiated over the plan's step T (a centred difference over T, i.e. the mean
+acceleration over T), never the body-axis ``udot`` (a steady 3 m/s² turn reads zero there).  The
+acceleration rule: per axis, the 99th percentile of |a| must not exceed ``acc_tolerance`` (1.25) × a_max;
+the maximum is reported beside it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mavplan.geometry import points_signed_distance
+from mavplan.scenario import Scenario
+
+ACC_TOLERANCE = 1.25
+ACC_PERCENTILE = 99.0
+
+
+@dataclass(frozen=True)
+class ObstacleClearance:
+    """Closest approach of the flown track to one real box.
+
+    ``min_clearance_m``: signed (negative: depth inside the box).  ``margin_used``: the share of the
+    safety margin d eaten into, ``(d - clearance) / d`` clipped below at 0 (1 = touching the box,
+    above 1 = inside).  ``t_s``: when the closest approach happened.
+    """
+
+    name: str
+    min_clearance_m: float
+    margin_used: float
+    t_s: float
+
+
+@dataclass(frozen=True)
+class ValidationReport:
+    """The verdict on one flight.  Acceleration arrays are ``(3,)`` per ENU axis (x, y, z).
+
+    ``clearance_m`` / ``acc_m_s2`` (M,) and ``(M, 3)``: the time series behind the figures (for plots);
+    they are left out of ``to_dict``.
+    """
+
+    passed: bool
+    failures: tuple[str, ...]
+    warnings: tuple[str, ...]
+    acc_within_tolerance: bool
+    scenario: str
+    end_reason: str
+    obstacles: tuple[ObstacleClearance, ...]
+    min_clearance_m: float
+    safety_margin_m: float
+    min_height_m: float
+    goal_miss_m: float
+    max_abs_acc_m_s2: tuple[float, float, float]
+    p99_abs_acc_m_s2: tuple[float, float, float]
+    a_max_m_s2: tuple[float, float, float]
+    acc_tolerance: float
+    acc_window_s: float
+    airspeed_min_m_s: float
+    airspeed_max_m_s: float
+    stall_speed_m_s: float
+    v_max_m_s: float
+    sim_time_s: float
+    wall_time_s: float
+    real_time_factor: float
+    sample_rate_hz: float
+    wind_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    turbulence: str = "none"
+    seed: int = 0
+    t_s: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    clearance_m: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    acc_m_s2: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)), repr=False)
+
+    @property
+    def max_margin_used(self) -> float:
+        return max((o.margin_used for o in self.obstacles), default=0.0)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The report as JSON-ready data (the ``--report`` file)."""
+        def num(x: float) -> float | None:
+            return float(x) if math.isfinite(x) else None
+
+        return {
+            "passed": self.passed,
+            "failures": list(self.failures),
+            "warnings": list(self.warnings),
+            "acc_within_tolerance": self.acc_within_tolerance,
+            "scenario": self.scenario,
+            "end_reason": self.end_reason,
+            "min_clearance_m": num(self.min_clearance_m),
+            "safety_margin_m": self.safety_margin_m,
+            "max_margin_used": num(self.max_margin_used),
+            "obstacles": [{"name": o.name, "min_clearance_m": num(o.min_clearance_m),
+                           "margin_used": num(o.margin_used), "t_s": o.t_s} for o in self.obstacles],
+            "min_height_m": num(self.min_height_m),
+            "goal_miss_m": num(self.goal_miss_m),
+            "max_abs_acc_m_s2": [float(v) for v in self.max_abs_acc_m_s2],
+            "p99_abs_acc_m_s2": [float(v) for v in self.p99_abs_acc_m_s2],
+            "a_max_m_s2": [float(v) for v in self.a_max_m_s2],
+            "acc_rule": f"p{ACC_PERCENTILE:g} of |a| per axis <= {self.acc_tolerance:g} x a_max, "
+                        f"a = ENU ground velocity differentiated over T = {self.acc_window_s:g} s",
+            "airspeed_range_m_s": [num(self.airspeed_min_m_s), num(self.airspeed_max_m_s)],
+            "stall_speed_m_s": self.stall_speed_m_s,
+            "v_max_m_s": self.v_max_m_s,
+            "sim_time_s": self.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+            "real_time_factor": num(self.real_time_factor),
+            "sample_rate_hz": self.sample_rate_hz,
+            "wind_m_s": list(self.wind_m_s),
+            "turbulence": self.turbulence,
+            "seed": self.seed,
+        }
+
+
+def path_accelerations(t_s: np.ndarray, vel_m_s: np.ndarray, window_s: float) -> np.ndarray:
+    """Accelerations (M, 3) on the path: ``(v(t + T/2) - v(t - T/2)) / T`` from ground velocities (M, 3).
+
+    This is the mean acceleration over a window T centred on each sample (shrunk at the ends).
+    """
+    t = np.asarray(t_s, float)
+    v = np.asarray(vel_m_s, float)
+    if len(t) < 2:
+        return np.zeros_like(v)
+    half = 0.5 * max(window_s, float(np.median(np.diff(t))))
+    hi = np.searchsorted(t, t + half, side="right") - 1
+    lo = np.searchsorted(t, t - half, side="left")
+    hi = np.clip(hi, 0, len(t) - 1)
+    lo = np.clip(lo, 0, len(t) - 1)
+    span = t[hi] - t[lo]
+    span = np.where(span > 0, span, np.inf)
+    return (v[hi] - v[lo]) / span[:, None]
+
+
+def validate_flight(scenario: Scenario, log: Any, *, acc_tolerance: float = ACC_TOLERANCE,
+                    acc_window_s: float | None = None, stall_speed_m_s: float | None = None,
+                    strict_acc: bool = False) -> ValidationReport:
+    """Judge the flown track ``log`` (a ``mavplan.flight.FlightLog``) against ``scenario``.
+
+    ``acc_window_s``: the differentiation window (default the plan's step T).  ``strict_acc``: an
+    acceleration beyond ``acc_tolerance`` × a_max (p99, per axis) fails the verdict instead of warning.
+    """
+    from mavplan.flight import STALL_SPEED_M_S
+
+    stall = STALL_SPEED_M_S if stall_speed_m_s is None else stall_speed_m_s
+    window = scenario.planner.dt_s if acc_window_s is None else acc_window_s
+    pos = np.asarray(log.pos_m, float)
+    t = np.asarray(log.t_s, float)
+    failures: list[str] = []
+    warnings: list[str] = []
+    d = scenario.planner.safety_margin_m
+
+    obstacles = []
+    clearance = np.full(len(t), np.inf)
+    for i, box in enumerate(scenario.obstacles):
+        sd = points_signed_distance(pos, box)
+        clearance = np.minimum(clearance, sd)
+        j = int(np.argmin(sd))
+        c = float(sd[j])
+        used = max(0.0, (d - c) / d) if d > 0 else (math.inf if c <= 0 else 0.0)
+        name = box.name or f"obstacles[{i}]"
+        obstacles.append(ObstacleClearance(name, c, used, float(t[j])))
+        if c < 0:
+            failures.append(f"the flown track enters {name} ({-c:.2f} m deep at t = {t[j]:.2f} s)")
+    min_clear = min((o.min_clearance_m for o in obstacles), default=math.inf)
+
+    k = int(np.argmin(pos[:, 2]))
+    min_h = float(pos[k, 2])
+    if min_h < 0.0:
+        failures.append(f"the flown track goes below the ground ({min_h:.2f} m at t = {t[k]:.2f} s)")
+    floor = scenario.planner.floor_z_m
+    if floor is not None and floor > 0.0 and min_h < floor:
+        failures.append(f"the flown track goes below the floor {floor:g} m ({min_h:.2f} m at t = {t[k]:.2f} s)")
+
+    goal_miss = float(np.min(np.linalg.norm(pos - np.asarray(scenario.goal_pos_m, float), axis=1)))
+    if log.end_reason != "goal":
+        failures.append(f"the flight did not reach the goal's waypoint ({log.end_reason} after "
+                        f"{log.sim_time_s:.1f} s; closest approach {goal_miss:.1f} m)")
+
+    acc = path_accelerations(t, log.vel_m_s, window)
+    a_abs = np.abs(acc)
+    a_max = np.asarray(scenario.vehicle.a_max_m_s2, float)
+    p99 = np.percentile(a_abs, ACC_PERCENTILE, axis=0) if len(t) else np.zeros(3)
+    peak = a_abs.max(axis=0) if len(t) else np.zeros(3)
+    acc_ok = True
+    for axis, name in enumerate("xyz"):
+        if p99[axis] > acc_tolerance * a_max[axis]:
+            acc_ok = False
+            (failures if strict_acc else warnings).append(
+                f"{name} acceleration p{ACC_PERCENTILE:g} {p99[axis]:.2f} m/s² exceeds "
+                f"{acc_tolerance:g} × a_max = {acc_tolerance * a_max[axis]:.2f} m/s²")
+
+    tas = np.asarray(log.airspeed_m_s, float)
+    v_max = scenario.vehicle.v_max_m_s
+    if len(tas) and tas.min() < stall:
+        failures.append(f"the airspeed fell to {tas.min():.1f} m/s, below the stall speed {stall:g} m/s")
+    speed_axis = np.abs(np.asarray(log.vel_m_s, float)).max(axis=0) if len(t) else np.zeros(3)
+    if np.any(speed_axis > v_max * 1.0 + 1e-9):
+        axis = int(np.argmax(speed_axis))
+        failures.append(f"{'xyz'[axis]} speed {speed_axis[axis]:.1f} m/s exceeds V_max {v_max:g} m/s")
+
+    if log.end_reason == "goal" and goal_miss > d:
+        warnings.append(f"the closest approach to the goal is {goal_miss:.1f} m (more than the safety margin)")
+    rate = float(1.0 / np.median(np.diff(t))) if len(t) > 1 else 0.0
+    return ValidationReport(
+        passed=not failures,
+        failures=tuple(failures),
+        warnings=tuple(warnings),
+        acc_within_tolerance=acc_ok,
+        scenario=scenario.name,
+        end_reason=log.end_reason,
+        obstacles=tuple(obstacles),
+        min_clearance_m=min_clear,
+        safety_margin_m=d,
+        min_height_m=min_h,
+        goal_miss_m=goal_miss,
+        max_abs_acc_m_s2=tuple(float(v) for v in peak),  # type: ignore[arg-type]
+        p99_abs_acc_m_s2=tuple(float(v) for v in p99),  # type: ignore[arg-type]
+        a_max_m_s2=tuple(float(v) for v in a_max),  # type: ignore[arg-type]
+        acc_tolerance=acc_tolerance,
+        acc_window_s=window,
+        airspeed_min_m_s=float(tas.min()) if len(tas) else math.nan,
+        airspeed_max_m_s=float(tas.max()) if len(tas) else math.nan,
+        stall_speed_m_s=stall,
+        v_max_m_s=v_max,
+        sim_time_s=log.sim_time_s,
+        wall_time_s=log.wall_time_s,
+        real_time_factor=log.real_time_factor,
+        sample_rate_hz=rate,
+        wind_m_s=tuple(log.wind_m_s),
+        turbulence=log.turbulence,
+        seed=log.seed,
+        t_s=t,
+        clearance_m=clearance,
+        acc_m_s2=acc,
+    )
