@@ -1,0 +1,115 @@
+"""``mavplan export`` and the mission options: files written atomically, existing files kept, one-line errors."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import pytest
+
+from mavplan import formats
+from mavplan.cli import main
+from mavplan.scenario import Box
+from mavplan.trajectory import plan_to_json
+
+from conftest import MISSIONS
+from synthetic_mission import swerve
+
+
+@pytest.fixture
+def plan_file(tmp_path):
+    scenario, traj = swerve()
+    f = tmp_path / "plan.json"
+    f.write_text(plan_to_json(scenario, traj))
+    return f
+
+
+def _run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out = capsys.readouterr()
+    return code, out.err
+
+
+def test_export_writes_all_four_files(tmp_path, plan_file, capsys):
+    outs = {k: tmp_path / f"m.{k}" for k in ("waypoints", "plan", "geojson", "parm")}
+    code, err = _run(capsys, "export", plan_file, "--waypoints", outs["waypoints"], "--plan", outs["plan"],
+                     "--geojson", outs["geojson"], "--params", outs["parm"])
+    assert code == 0, err
+    assert "mission of" in err
+    w = formats.read_mission(outs["waypoints"])
+    p = formats.read_mission(outs["plan"])
+    assert w.items == p.items and len(w.items) > 10
+    assert json.loads(outs["geojson"].read_text())["type"] == "FeatureCollection"
+    params = dict(formats.read_params(outs["parm"]))
+    assert {"AIRSPEED_CRUISE", "WP_RADIUS", "NAVL1_PERIOD", "TECS_HDEM_TCONST", "TECS_SPDWEIGHT"} <= set(params)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["plan.json"] + [o.name for o in outs.values()])
+
+
+def test_export_options_change_the_mission(tmp_path, plan_file, capsys):
+    a, b = tmp_path / "a.waypoints", tmp_path / "b.waypoints"
+    assert _run(capsys, "export", plan_file, "--waypoints", a, "--quiet")[0] == 0
+    code, _ = _run(capsys, "export", plan_file, "--waypoints", b, "--quiet", "--autopilot", "px4", "--end", "land",
+                   "--takeoff", "--spacing-s", "0")
+    assert code == 0
+    ma, mb = formats.read_mission(a), formats.read_mission(b, autopilot="px4")
+    assert mb.items[0].command == 22 and mb.items[-1].command == 21  # NAV_TAKEOFF ... NAV_LAND
+    assert ma.items[-1].command == 17  # NAV_LOITER_UNLIM
+    assert sum(it.command == 16 for it in mb.items) < sum(it.command == 16 for it in ma.items)
+
+
+def test_existing_output_is_kept_without_force(tmp_path, plan_file, capsys):
+    out = tmp_path / "m.waypoints"
+    out.write_text("precious\n")
+    other = tmp_path / "m.plan"
+    code, err = _run(capsys, "export", plan_file, "--plan", other, "--waypoints", out)
+    assert code == 2 and "already exists; pass --force" in err and err.count("\n") == 1
+    assert out.read_text() == "precious\n" and not other.exists()  # refused before anything was written
+    assert _run(capsys, "export", plan_file, "--waypoints", out, "--force")[0] == 0
+    assert out.read_text().startswith("QGC WPL 110\n")
+
+
+@pytest.mark.parametrize("args, code, match", [
+    ([], 2, "nothing to write"),
+    (["--waypoints", "{d}/a.waypoints", "--tolerance-m", "-1"], 2, "--tolerance-m must be"),
+    (["--waypoints", "{d}/a.waypoints", "--max-items", "5"], 2, "more than the limit of 5"),
+    (["--params", "{d}/a.parm", "--autopilot", "px4"], 2, "--params writes ArduPilot parameters"),
+    (["--waypoints", "{d}/a.waypoints", "--plan", "{d}/a.waypoints"], 2, "same file"),
+    (["--waypoints", "{d}/missing/a.waypoints"], 2, "does not exist"),
+    (["--waypoints", "{d}/a.waypoints", "--end", "rtl"], 5, "RTL from the goal"),
+])
+def test_bad_requests_fail_with_one_line_and_write_nothing(tmp_path, plan_file, capsys, args, code, match):
+    got, err = _run(capsys, "export", plan_file, *[a.format(d=tmp_path) for a in args])
+    assert got == code and match in err and err.count("\n") == 1 and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.json"]
+
+
+def test_bad_plan_file(tmp_path, capsys):
+    f = tmp_path / "plan.json"
+    f.write_text("{}")
+    code, err = _run(capsys, "export", f, "--waypoints", tmp_path / "a.waypoints")
+    assert code == 2 and "not a mavplan plan file" in err
+
+
+def test_fence_note_names_the_box_left_out(tmp_path, capsys):
+    scenario, traj = swerve()
+    low = Box((150.0, -5.0, -10.0), (160.0, 5.0, 4.0), "low-shed")
+    f = tmp_path / "plan.json"
+    f.write_text(plan_to_json(dataclasses.replace(scenario, obstacles=scenario.obstacles + (low,)), traj))
+    out = tmp_path / "m.plan"
+    code, err = _run(capsys, "export", f, "--plan", out, "--fence")
+    assert code == 0
+    assert "obstacles[1] (low-shed) left out" in err
+    assert len(json.loads(out.read_text())["geoFence"]["polygons"]) == 1
+
+
+def test_plan_refuses_an_existing_mission_output_before_solving(tmp_path, capsys, monkeypatch):
+    import mavplan.solve
+
+    def no_solve(*a, **k):
+        raise AssertionError("solved although the output was refused")
+
+    monkeypatch.setattr(mavplan.solve, "plan", no_solve)
+    out = tmp_path / "m.waypoints"
+    out.write_text("keep\n")
+    code, err = _run(capsys, "plan", MISSIONS / "paper-1.toml", "--waypoints", out)
+    assert code == 2 and "already exists" in err and out.read_text() == "keep\n"
