@@ -43,7 +43,10 @@ class _Node:
 
 @dataclass
 class SearchResult:
-    """The best plan found (acc (N, 3), arrival step) or None, its cost, the proved lower bound and counters."""
+    """The best plan found (acc (N, 3), arrival step) or None, its cost, the proved lower bound and counters.
+
+    ``proven``: the search was complete, so the plan is optimal (within the gap), or, with no plan, none exists.
+    """
 
     acc: np.ndarray | None
     arrival_step: int | None
@@ -80,13 +83,13 @@ def _violation(scenario: Scenario, pos: np.ndarray, segments: frozenset[tuple[in
     for k, b in sorted(segments):
         if k + 1 >= pos.shape[0]:
             continue
-        box = scenario.inflated_obstacles[b]
         ok = False
-        for i, sg in milp.FACES:
+        for s, (i, sg) in enumerate(milp.FACES):
+            face = milp.segment_face(scenario, b, s)
             if sg > 0:
-                ok = pos[k, i] >= box.max_m[i] - TOL_M and pos[k + 1, i] >= box.max_m[i] - TOL_M
+                ok = pos[k, i] >= face - TOL_M and pos[k + 1, i] >= face - TOL_M
             else:
-                ok = pos[k, i] <= box.min_m[i] + TOL_M and pos[k + 1, i] <= box.min_m[i] + TOL_M
+                ok = pos[k, i] <= face + TOL_M and pos[k + 1, i] <= face + TOL_M
             if ok:
                 break
         if not ok:
@@ -134,6 +137,9 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         return _Node(lb, -counter, K, lo, hi, costs, xs)  # ties: newest (deepest) first
 
     for K in steps:
+        if time.monotonic() > deadline:
+            unknown = True  # not every arrival step was looked at: nothing is proved
+            break
         lo, hi = base.pos_lo_m.copy(), base.pos_hi_m.copy()
         if np.any(goal < lo[K] - 1e-9) or np.any(goal > hi[K] + 1e-9):
             continue
@@ -145,10 +151,12 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
             heapq.heappush(heap, node)
 
     nodes = 0
+    stopped = False
     last_report = -math.inf
     while heap:
         now = time.monotonic()
         if nodes >= max_nodes or now > deadline or (best_acc is None and now - t0 > give_up_without_plan_s):
+            stopped = True
             break
         node = heapq.heappop(heap)
         if node.lb >= ub - rel_gap * max(abs(ub), 1e-9):
@@ -171,9 +179,12 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         kind, k, b = bad
         box = boxes[b]
         ks = (k,) if kind == "step" else (k, k + 1)
-        for i, sg in milp.FACES:
+        for s, (i, sg) in enumerate(milp.FACES):
             lo, hi = node.lo.copy(), node.hi.copy()
-            face = box.max_m[i] if sg > 0 else box.min_m[i]
+            if kind == "step":
+                face = box.max_m[i] if sg > 0 else box.min_m[i]
+            else:
+                face = milp.segment_face(scenario, b, s)
             for kk in ks:
                 if sg > 0:
                     lo[kk, i] = max(lo[kk, i], face)
@@ -192,7 +203,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
             gap = f"{(ub - lb) / ub:.2%}" if math.isfinite(ub) and ub > 0 else "-"
             progress.say(f"incumbent {inc}, bound {lb:.4f}, gap {gap}, nodes {nodes}, open {len(heap)}")
     open_lb = min((nd.lb for nd in heap), default=math.inf)
-    proven = not heap and not unknown
+    proven = not heap and not unknown and not stopped
     lower = min(open_lb, ub) if not unknown else 0.0
-    return SearchResult(best_acc, best_K, ub, lower, proven and best_acc is not None, nodes, first,
+    return SearchResult(best_acc, best_K, ub, lower, proven, nodes, first,
                         time.monotonic() - t0)

@@ -294,6 +294,20 @@ class _Rows:
         self.hi.append(hi)
 
 
+def segment_face(scenario: Scenario, b: int, s: int) -> float:
+    """The face of box b that both ends of a step must be beyond for the step's arc to miss the real box.
+
+    The inflated face, unless the margin is thinner than the arc's largest bulge a_max_i·dt²/8 off its chord:
+    then the real face moved out by that bulge.
+    """
+    i, sg = FACES[s]
+    real = scenario.obstacles[b]
+    d = scenario.planner.safety_margin_m
+    bulge = scenario.vehicle.a_max_m_s2[i] * scenario.planner.dt_s ** 2 / 8.0 + 1e-6
+    off = max(d, bulge)
+    return real.max_m[i] + off if sg > 0 else real.min_m[i] - off
+
+
 def _paper_big_m(scenario: Scenario) -> float:
     """The literal model's one big constant (M = D): ten times the size of the scene, at least 1000 m."""
     pts = [scenario.start_pos_m, scenario.goal_pos_m]
@@ -394,7 +408,7 @@ def build(scenario: Scenario, formulation: str = "mavplan", *, bounds: StepBound
         faces = []
         free = False
         for s, (i, sg) in enumerate(FACES):
-            face = box.max_m[i] if sg > 0 else box.min_m[i]
+            face = segment_face(scenario, b, s)
             both_lo, both_hi = min(lo[k, i], lo[k + 1, i]), max(hi[k, i], hi[k + 1, i])
             if not paper and ((sg > 0 and both_lo >= face) or (sg < 0 and both_hi <= face)):
                 free = True
@@ -479,7 +493,7 @@ def build(scenario: Scenario, formulation: str = "mavplan", *, bounds: StepBound
         cols = []
         for s, col in seg_cols[(k, b)]:
             i, sg = FACES[s]
-            face = box.max_m[i] if sg > 0 else box.min_m[i]
+            face = segment_face(scenario, b, s)
             for step in (k, k + 1):
                 pc = layout.pos(step, i)
                 if paper:

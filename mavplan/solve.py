@@ -24,7 +24,7 @@ from mavplan.trajectory import Trajectory
 MIP_REL_GAP = 1e-4
 """Relative gap at which HiGHS stops and calls a solution optimal (0.01 %)."""
 THREADS = 1
-MAX_LAZY_ROUNDS = 8
+MAX_LAZY_ROUNDS = 20
 
 # HiGHS model status name -> what it means for us: "optimal", "feasible" (stopped with a solution),
 # "infeasible", "stopped" (stopped, a solution only if one was found), "error".

@@ -38,6 +38,10 @@ def run(args: argparse.Namespace) -> int:
     for out in (args.json, args.plot):
         if out:
             check_writable(out, args.force)
+    if args.plot:
+        from mavplan.plot import image_format
+
+        image_format(args.plot)  # an unsupported picture format is refused before the solve
     export.check_mission_outputs(args)
     traj = plan(scenario, time_limit_s=args.time_limit, formulation=args.formulation, quiet=args.quiet)
     if not args.quiet:
