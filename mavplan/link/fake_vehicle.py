@@ -26,7 +26,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from mavplan.items import (CMD_NAV_WAYPOINT, FRAME_CANONICAL, FRAME_GLOBAL, MISSION_TYPE_FENCE,
-                           MISSION_TYPE_MISSION, MissionItem)
+                           MISSION_TYPE_MISSION, Mission, MissionItem)
 from mavplan.link.connection import MavConnection
 from mavplan.link.mission_protocol import item_from_message
 from mavplan.link.transport import TcpServerTransport, Transport, UdpListenTransport
@@ -69,6 +69,30 @@ class FakeVehicleConfig:
         "FENCE_ACTION": (1.0, "int", 0.0, 8.0),
     })
     """name → (initial value, 'int'|'float', minimum, maximum)."""
+
+
+def sample_mission(n_items: int = 200, *, seed: int = 0, alt_m: float = 100.0,
+                   fence_vertices: int = 0) -> Mission:
+    """A synthetic ArduPilot mission of ``n_items`` rows (home + takeoff + waypoints + loiter) near SITL's
+    home, with centimetre-odd altitudes and varied params, for tests and benchmarks."""
+    import random
+
+    rng = random.Random(seed)
+    lat0, lon0 = -353632610, 1491652300
+    items = [MissionItem(0, CMD_NAV_WAYPOINT, FRAME_GLOBAL, x_lat_e7=lat0, y_lon_e7=lon0, z_alt_m=584.0)]
+    for i in range(1, n_items):
+        cmd = 22 if i == 1 else (17 if i == n_items - 1 else CMD_NAV_WAYPOINT)
+        items.append(MissionItem(
+            i, cmd, 6, param1=0.0, param2=float(rng.choice([0, 15, 30])), param3=80.0 if cmd == 17 else 0.0,
+            param4=float("nan") if cmd == 17 else 0.0,
+            x_lat_e7=lat0 + i * 137 + rng.randrange(-50, 50), y_lon_e7=lon0 + i * 211 + rng.randrange(-50, 50),
+            z_alt_m=round(alt_m + rng.uniform(-20, 20), 2)))
+    fence = []
+    for k in range(fence_vertices):
+        fence.append(MissionItem(k, 5002, 5, param1=float(fence_vertices), x_lat_e7=lat0 + 2000 + (k % 2) * 900,
+                                 y_lon_e7=lon0 + 3000 + (k // 2) * 900, mission_type=MISSION_TYPE_FENCE))
+    return Mission(tuple(items), lat0 / 1e7, lon0 / 1e7, 584.0, fence=tuple(fence),
+                   params=(("WP_RADIUS", 30.0), ("AIRSPEED_CRUISE", 22.5)))
 
 
 def _stored(item: MissionItem, seq: int) -> MissionItem:

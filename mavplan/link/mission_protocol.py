@@ -5,6 +5,9 @@ MISSION_REQUEST → we answer every request, duplicate or out of order, with MIS
 Download: MISSION_REQUEST_LIST → MISSION_COUNT → MISSION_REQUEST_INT per item → MISSION_ITEM_INT → our ACK.
 
 Timeouts follow the protocol's recommendation (1500 ms, 250 ms for items, 5 retries; see ``Timeouts``).
+The side that waits for items uses the item timeout: in a download we re-request an item after 250 ms.  An
+upload is driven by the vehicle's requests, so we wait 1500 ms for each one (resending COUNT or the last
+item), plus up to ``retries`` early resends of the last item 250 ms apart in case only it was lost.
 A retry is spent only by silence: any answer from the vehicle in the transaction (a request, an item, an
 INVALID_SEQUENCE ack) restarts the count, because the spec makes out-of-sequence traffic recoverable.  A
 MISSION_ACK with any other error ends the operation with that result's own message (``MISSION_RESULTS``).
@@ -155,30 +158,37 @@ def upload_items(link: VehicleLink, items: tuple[MissionItem, ...], mission_type
     link.send(count_msg)
     highest = -1           # highest seq the vehicle asked for
     last_sent = -1
-    retries = resends = requests = 0
-    deadline = time.monotonic() + timeouts.default_s
-    last_progress = time.monotonic()
+    retries = resends = requests = quick = 0
+    now = time.monotonic()
+    silence_deadline = now + timeouts.default_s   # the vehicle drives an upload: wait default_s for it
+    quick_deadline = float("inf")                 # an early resend of the last item, item_s after sending it
+    last_progress = now
     while True:
         now = time.monotonic()
         if now - last_progress > timeouts.stall_s:
             raise TransferFailed(f"{what}: no progress for {timeouts.stall_s:g} s at item {highest + 1}/{n}"
                                  f"{link.silence_hint()}")
-        msg = link.recv(deadline - now)
+        msg = link.recv(min(silence_deadline, quick_deadline) - now)
         if msg is None:
-            retries += 1
-            if retries > timeouts.retries:
-                if highest == n - 1:
-                    return UploadOutcome(False, resends, requests, time.monotonic() - t0)
-                stage = "the first item request" if highest < 0 else f"a request for item {highest + 1}/{n}"
-                raise TransferFailed(f"{what}: the vehicle went silent: no answer to {timeouts.retries} resends "
-                                     f"while waiting for {stage}{link.silence_hint()}")
-            resends += 1
-            if highest < 0:
-                link.send(count_msg)
-                deadline = time.monotonic() + timeouts.default_s
+            now = time.monotonic()
+            if now >= silence_deadline:
+                retries += 1
+                if retries > timeouts.retries:
+                    if highest == n - 1:
+                        return UploadOutcome(False, resends, requests, time.monotonic() - t0)
+                    stage = "the first item request" if highest < 0 else f"a request for item {highest + 1}/{n}"
+                    raise TransferFailed(f"{what}: the vehicle went silent: nothing for {timeouts.retries} "
+                                         f"resends {timeouts.default_s:g} s apart while waiting for {stage}"
+                                         f"{link.silence_hint()}")
+                silence_deadline = now + timeouts.default_s
+            elif quick < timeouts.retries:
+                quick += 1
+                quick_deadline = now + timeouts.item_s
             else:
-                link.send(msgs[last_sent])
-                deadline = time.monotonic() + timeouts.item_s
+                quick_deadline = float("inf")
+                continue
+            resends += 1
+            link.send(count_msg if highest < 0 else msgs[last_sent])
             continue
         mtype = msg.get_type()
         if mtype in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
@@ -190,13 +200,15 @@ def upload_items(link: VehicleLink, items: tuple[MissionItem, ...], mission_type
             link.send(msgs[seq])
             requests += 1
             last_sent = seq
-            retries = 0
+            retries = quick = 0
+            now = time.monotonic()
+            silence_deadline = now + timeouts.default_s
+            quick_deadline = now + timeouts.item_s
             if seq > highest:
                 highest = seq
-                last_progress = time.monotonic()
+                last_progress = now
                 if progress:
                     progress(what, seq, n)
-            deadline = time.monotonic() + timeouts.item_s
         elif mtype == "MISSION_ACK":
             if _mtype(msg) != mission_type:
                 continue
@@ -209,7 +221,7 @@ def upload_items(link: VehicleLink, items: tuple[MissionItem, ...], mission_type
                 continue  # an old or duplicated ACK: this upload is not done yet
             if result == MISSION_INVALID_SEQUENCE:
                 retries = 0   # recoverable (spec): the vehicle heard us and will re-request
-                deadline = time.monotonic() + timeouts.item_s
+                silence_deadline = time.monotonic() + timeouts.default_s
                 continue
             where = "the item count" if highest < 0 else f"item {max(highest, 0)}/{n}"
             raise _nack(what, result, where)

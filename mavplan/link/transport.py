@@ -348,6 +348,23 @@ class SerialTransport(_StreamTransport):
             pass
 
 
+class FdTransport(_StreamTransport):
+    """An already open byte-stream file descriptor (e.g. the master side of a pty in tests)."""
+
+    def __init__(self, fd: int, description: str = "fd") -> None:
+        self.fd, self.description = fd, description
+        os.set_blocking(fd, False)
+
+    def _fd(self) -> int | None:
+        return self.fd
+
+    def close(self) -> None:
+        try:
+            os.close(self.fd)
+        except OSError:
+            pass
+
+
 class MemoryTransport:
     """One end of an in-memory link (see ``memory_pair``); bytes written arrive at the other end."""
 
@@ -389,5 +406,5 @@ def free_port(kind: int = socket.SOCK_DGRAM) -> int:
 
 
 __all__ = ["Transport", "Endpoint", "parse_url", "open_transport", "UdpListenTransport", "UdpOutTransport",
-           "TcpClientTransport", "TcpServerTransport", "SerialTransport", "MemoryTransport", "memory_pair",
+           "TcpClientTransport", "TcpServerTransport", "SerialTransport", "FdTransport", "MemoryTransport", "memory_pair",
            "free_port"]

@@ -102,6 +102,9 @@ class Comparison:
             head = (f"the vehicle holds a MIXED {self.what}: items {first_real}..{k - 1} are the new ones, items "
                     f"{k}..{m - 1} are not (the previous {self.what}, overwritten in place only as far as the "
                     f"upload got); {m} items on board, {n} sent")
+        elif m <= first_real:
+            head = (f"the vehicle holds no {self.what} items" + (" besides its home row" if m else "")
+                    + f" ({n} sent)")
         elif not self.diffs and m < n:
             head = f"the vehicle holds only the first {m} of the {n} {self.what} items sent"
         elif not self.diffs and m > n:
