@@ -28,10 +28,11 @@ def test_enu_to_geodetic_inverts_with_pymap3d(origin):
 
 
 def test_ellipsoid_not_a_sphere():
-    # 250 m north of CMAC on WGS84 vs a 6371 km sphere: the latitudes differ by more than a centimetre.
+    # 250 m north of CMAC: a 6371 km sphere puts the waypoint ~0.5 m off (a quarter of the safety margin).
     lat = enu_to_geodetic(ORIGIN, np.array([[0.0, 250.0, 0.0]]))[0, 0]
     sphere_lat = ORIGIN.lat_deg + math.degrees(250.0 / 6_371_000.0)
-    assert abs(lat - sphere_lat) * 111_000 > 0.01
+    off = geodetic_to_enu(ORIGIN, np.array([sphere_lat]), np.array([ORIGIN.lon_deg]), np.array([ORIGIN.alt_amsl_m]))
+    assert abs(off[0, 1] - 250.0) > 0.3
 
 
 @pytest.mark.parametrize("deg, e7", [(1.23456787, 12345679), (-1.23456787, -12345679), (149.16523004, 1491652300),
