@@ -1,0 +1,59 @@
+"""Scenario files: the bundled paper missions are the paper's Tables 1 and 2, and the derived quantities."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from mavplan.errors import InputError
+from mavplan.scenario import load_scenario, scenario_from_dict
+
+MISSIONS = Path(__file__).resolve().parents[1] / "missions"
+VELOCITIES = {1: (17.0, 2.0, 2.0), 2: (6.0, 15.0, 2.0), 3: (6.0, 2.0, 14.0)}
+BOXES = [((100.0, 80.0, -10.0), (135.0, 140.0, 20.0)), ((70.0, 20.0, -10.0), (90.0, 50.0, 10.0)),
+         ((150.0, 80.0, -10.0), (170.0, 120.0, 35.0))]
+
+
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_paper_missions_match_tables_1_and_2(n):
+    s = load_scenario(MISSIONS / f"paper-{n}.toml")
+    assert s.start_pos_m == (0.0, 0.0, 5.0) and s.goal_pos_m == (200.0, 150.0, 20.0)
+    assert s.start_vel_m_s == VELOCITIES[n]
+    assert s.vehicle.v_max_m_s == 36.0 and s.vehicle.a_max_m_s2 == (2.0, 2.0, 2.0)
+    assert s.planner.horizon_s == 20.0 and s.planner.dt_s == 0.15 and s.planner.safety_margin_m == 2.0
+    assert [(b.min_m, b.max_m) for b in s.obstacles] == BOXES
+    assert (s.origin.lat_deg, s.origin.lon_deg) == (-35.363261, 149.165230)  # SITL's default home
+    assert s.planner.n_steps == 133  # round(20 / 0.15); the horizon planned is 133 * 0.15 = 19.95 s
+    assert s.planner.floor_z_m == 0.0 and not s.planner.predict_initial_state
+
+
+def test_round_trip_through_to_dict():
+    s = load_scenario(MISSIONS / "paper-2.toml")
+    again = scenario_from_dict(s.to_dict(), source=s.source)
+    assert again == s
+
+
+def test_floor_none_disables_the_floor_and_inflation_grows_boxes():
+    d = load_scenario(MISSIONS / "paper-1.toml").to_dict()
+    d["planner"]["floor_z_m"] = "none"
+    s = scenario_from_dict(d)
+    assert s.planner.floor_z_m is None
+    assert s.inflated_obstacles[0].min_m == (98.0, 78.0, -12.0)
+    assert s.inflated_obstacles[0].max_m == (137.0, 142.0, 22.0)
+
+
+@pytest.mark.parametrize("edit, needle", [
+    (lambda d: d["planner"].update(predict_initial_state="yes"), "planner.predict_initial_state"),
+    (lambda d: d["planner"].update(ceiling_z_m=-1.0), "ceiling"),
+    (lambda d: d["start"].update(vel_m_s=[40.0, 0.0, 0.0]), "exceeds vehicle.v_max_m_s"),
+    (lambda d: d["start"].update(pos_m=[0.0, 0.0, -1.0]), "below planner.floor_z_m"),
+    (lambda d: d["obstacles"].append({"min_m": [0, 0, 0], "max_m": [1, 1, 1], "colour": "red"}),
+     "obstacles[3].colour: unknown key"),
+    (lambda d: d["planner"].update(dt_s=30.0), "longer than the horizon"),
+])
+def test_bad_values_name_the_field(edit, needle):
+    d = load_scenario(MISSIONS / "paper-1.toml").to_dict()
+    edit(d)
+    with pytest.raises(InputError, match=needle.replace("[", r"\[").replace("]", r"\]")):
+        scenario_from_dict(d, source="x.toml")
