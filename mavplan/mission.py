@@ -19,7 +19,7 @@ Anything that cannot be made safe raises ``UnsafePlanError``; bad options raise 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
