@@ -343,6 +343,11 @@ def test_every_leg_of_the_paper_missions_clears_the_real_and_inflated_boxes(pape
         _assert_legs_clear(flown, scenario.obstacles)
         _assert_legs_clear(flown, scenario.inflated_obstacles, tol_m=0.01)
         np.testing.assert_allclose(build.selection.points_m[-1], scenario.goal_pos_m, atol=0)
-        dist = distance_to_polyline(dense_trajectory(traj), build.selection.points_m)
+        dense = dense_trajectory(traj)
+        pts = build.selection.points_m
+        dist = distance_to_polyline(dense, pts)
         assert float(dist.max()) <= scenario.planner.safety_margin_m + 1e-9
+        # and the other way: every point of the legs is as close to the trajectory
+        on_legs = np.vstack([a + (b - a) * np.linspace(0, 1, 50)[:, None] for a, b in _legs(pts)])
+        assert float(distance_to_polyline(on_legs, dense).max()) <= float(build.selection.deviation_m.max()) + 1e-6
         assert build.min_leg_clearance_m > 0
