@@ -173,7 +173,7 @@ def test_params_refused_and_changed_are_each_reported():
 
 
 def test_changed_param_alone_is_a_mismatch():
-    mission = replace(NEW, params=(("FENCE_ACTION", 12.0),))   # clamped to 8 by the vehicle
+    mission = replace(NEW, params=(("FENCE_ENABLE", 300.0),))   # an int8 on ArduPilot: saturates at 127
     with vehicle_link() as (v, link):
-        with pytest.raises(MissionMismatchError, match="FENCE_ACTION: 12 sent, the vehicle holds 8"):
+        with pytest.raises(MissionMismatchError, match="FENCE_ENABLE: 300 sent, the vehicle holds 127"):
             upload_mission(link, mission, FAST, send_params=True)

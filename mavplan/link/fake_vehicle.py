@@ -58,17 +58,15 @@ class FakeVehicleConfig:
     reboot_downtime_s: float = 2.0
     foreign_system_id: int | None = None     # also talk as this system: heartbeats and bogus mission traffic
     signing_key: bytes | None = None
-    params: dict[str, tuple[float, str, float, float]] = field(default_factory=lambda: {
-        "WP_RADIUS": (90.0, "int", 1.0, 32767.0),
-        "WP_LOITER_RAD": (60.0, "int", -32767.0, 32767.0),
-        "AIRSPEED_CRUISE": (22.0, "float", 5.0, 100.0),
-        "TRIM_ARSPD_CM": (2200.0, "int", 500.0, 10000.0),
-        "RTL_ALTITUDE": (100.0, "float", -1.0, 10000.0),
-        "ALT_HOLD_RTL": (10000.0, "int", -1.0, 1000000.0),
-        "FENCE_ENABLE": (0.0, "int", 0.0, 1.0),
-        "FENCE_ACTION": (1.0, "int", 0.0, 8.0),
+    params: dict[str, tuple[float, str]] = field(default_factory=lambda: {
+        "WP_RADIUS": (90.0, "int16"), "WP_LOITER_RAD": (60.0, "int16"), "AIRSPEED_CRUISE": (22.0, "float"),
+        "AIRSPEED_MAX": (30.0, "int16"), "NAVL1_PERIOD": (17.0, "float"), "TECS_HDEM_TCONST": (3.0, "float"),
+        "TECS_SPDWEIGHT": (1.0, "float"), "TECS_CLMB_MAX": (5.0, "float"), "TECS_SINK_MAX": (5.0, "float"),
+        "RTL_ALTITUDE": (100.0, "float"), "TRIM_ARSPD_CM": (2200.0, "int32"), "ALT_HOLD_RTL": (10000.0, "int32"),
+        "FENCE_ENABLE": (0.0, "int8"), "FENCE_ACTION": (1.0, "int8"),
     })
-    """name → (initial value, 'int'|'float', minimum, maximum)."""
+    """name → (initial value, ArduPilot storage type): PARAM_SET rounds and saturates to the type, as
+    ArduPilot's ``set_float`` does; it does not enforce the documented ranges."""
 
 
 def sample_mission(n_items: int = 200, *, seed: int = 0, alt_m: float = 100.0,
@@ -385,18 +383,19 @@ class FakeVehicle:
         spec = self.cfg.params.get(name)
         if spec is None:
             return  # ArduPilot ignores unknown names: no PARAM_VALUE
-        _init, kind, lo, hi = spec
+        kind = spec[1]
         value = float(msg.param_value)
-        value = min(max(value, lo), hi)
-        if kind == "int":
-            value = float(round(value))
+        if kind != "float":
+            bits = {"int8": 8, "int16": 16, "int32": 32}[kind]
+            value = float(min(max(round(value), -(1 << (bits - 1))), (1 << (bits - 1)) - 1))
         self.params[name] = value
         self._param_value(name)
 
     def _param_value(self, name: str) -> None:
         names = sorted(self.params)
         kind = self.cfg.params[name][1]
-        self._send(self.mav.param_value_encode(name.encode("ascii"), self.params[name], 6 if kind == "int" else 9,
+        ptype = {"int8": 2, "int16": 4, "int32": 6, "float": 9}[kind]   # MAV_PARAM_TYPE
+        self._send(self.mav.param_value_encode(name.encode("ascii"), self.params[name], ptype,
                                                len(names), names.index(name)))
 
 

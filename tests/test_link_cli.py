@@ -1,0 +1,107 @@
+"""``mavplan upload`` / ``download`` / ``clear`` end to end against the fake vehicle: exit codes and files."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from mavplan.cli import main
+from mavplan.formats import read_waypoints, write_waypoints
+from mavplan.link.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
+from mavplan.link.verify import compare_items
+
+QUICK = FakeVehicleConfig(request_interval_s=0.05, cancel_after_s=1.0, heartbeat_interval_s=0.2)
+FAST = ["--timeout-s", "0.2", "--item-timeout-s", "0.05", "--retries", "3", "--heartbeat-timeout-s", "3"]
+KEY = bytes(range(1, 33))
+
+
+@pytest.fixture
+def wp_file(tmp_path):
+    path = tmp_path / "m.waypoints"
+    path.write_text(write_waypoints(sample_mission(40, seed=8)))
+    return path
+
+
+def test_upload_then_download_round_trip(tmp_path, wp_file, capsys):
+    with FakeVehicle.udp(QUICK) as v:
+        assert main(["upload", str(wp_file), "--to", v.url, *FAST]) == 0
+        out = tmp_path / "onboard.waypoints"
+        assert main(["download", "--from", v.url, "--out", str(out), *FAST]) == 0
+        assert main(["download", "--from", v.url, "--out", str(out), *FAST]) == 2   # exists: no --force
+    err = capsys.readouterr().err
+    assert "verified by read-back: 40 mission items" in err
+    assert "already exists" in err
+    sent, back = read_waypoints(wp_file), read_waypoints(out)
+    assert compare_items(sent.items, back.items, seq0_is_home=True).ok
+
+
+def test_mixed_mission_after_a_nack_exits_7(wp_file, capsys):
+    old = sample_mission(40, seed=77, alt_m=250.0)
+    with FakeVehicle.udp(replace(QUICK, nack_result=5, nack_at_seq=20), mission=old.items) as v:
+        assert main(["upload", str(wp_file), "--to", v.url, *FAST]) == 7
+    err = capsys.readouterr().err
+    assert "MAV_MISSION_INVALID" in err and "MIXED" in err
+    assert err.count("\n") <= 3 and "Traceback" not in err
+
+
+def test_silent_vehicle_exits_6(wp_file, capsys):
+    with FakeVehicle.udp(replace(QUICK, silent_after_items=3)) as v:
+        assert main(["upload", str(wp_file), "--to", v.url, *FAST, "--quiet"]) == 6
+    err = capsys.readouterr().err
+    assert err.startswith("mavplan: error:") and "went silent" in err
+
+
+def test_signing_key_from_file_and_never_printed(tmp_path, wp_file, capsys):
+    key_file = tmp_path / "key.hex"
+    key_file.write_text(KEY.hex() + "\n")
+    with FakeVehicle.udp(replace(QUICK, signing_key=KEY)) as v:
+        assert main(["upload", str(wp_file), "--to", v.url, *FAST, "--signing-key", str(key_file)]) == 0
+        wrong = bytes(32).hex()
+        assert main(["upload", str(wp_file), "--to", v.url, *FAST, "--signing-key", wrong,
+                     "--heartbeat-timeout-s", "1"]) == 6
+    err = capsys.readouterr().err
+    assert KEY.hex() not in err and wrong not in err
+    assert "wrong key" in err
+
+
+def test_bad_options_are_one_line_input_errors(wp_file, capsys):
+    assert main(["upload", str(wp_file), "--to", "bogus:1"]) == 2
+    assert main(["upload", str(wp_file), "--to", "udpout:127.0.0.1:9", "--signing-key", "abc"]) == 2
+    assert main(["upload", str(wp_file), "--to", "udpout:127.0.0.1:9", "--set-params"]) == 2
+    assert main(["upload", str(wp_file), "--to", "udpout:127.0.0.1:9", "--target-system", "300"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 4 and all(line.startswith("mavplan: error:") for line in err)
+    assert "abc" not in err[1]
+
+
+def test_set_params_from_a_parm_file(tmp_path, wp_file, capsys):
+    parm = tmp_path / "m.parm"
+    parm.write_text("WP_RADIUS 40\nAIRSPEED_CRUISE 21.5\n")
+    with FakeVehicle.udp(QUICK) as v:
+        assert main(["upload", str(wp_file), "--to", v.url, *FAST, "--set-params", str(parm)]) == 0
+    assert v.params["WP_RADIUS"] == 40 and v.params["AIRSPEED_CRUISE"] == 21.5
+    assert "2 parameters set and read back" in capsys.readouterr().err
+
+
+def test_clear(wp_file):
+    with FakeVehicle.udp(QUICK, mission=sample_mission(10).items) as v:
+        assert main(["clear", "--to", v.url, *FAST, "--quiet"]) == 0
+    assert len(v.stored()) == 1   # only ArduPilot's home row is left
+
+
+def test_plan_upload_option_sends_a_planned_mission_with_its_params(paper_plan_of, capsys):
+    """``mavplan plan ... --upload URL --set-params``: the path cli/plan.py takes after solving."""
+    from mavplan.cli import build_parser
+    from mavplan.cli.upload import upload_from_args
+    from mavplan.mission import build_mission
+
+    scenario, traj = paper_plan_of(1)
+    mission = build_mission(scenario, traj)
+    assert mission.params
+    with FakeVehicle.udp(QUICK) as v:
+        args = build_parser().parse_args(["plan", "x.toml", "--upload", v.url, *FAST, "--set-params"])
+        upload_from_args(args, mission)
+    assert compare_items(mission.items, v.stored(), seq0_is_home=True).ok
+    assert all(abs(v.params[n] - value) < 1e-4 for n, value in mission.params)
+    assert f"{len(mission.params)} parameters set and read back" in capsys.readouterr().err
