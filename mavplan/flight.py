@@ -412,8 +412,9 @@ def dryden_gusts(turbulence: str, seed: int, airspeed_m_s: float, height_m: floa
         else:
             k = sig * math.sqrt(tau / math.pi)
             num, den = [k * math.sqrt(3) * tau, k], [tau * tau, 2 * tau, 1.0]
-        # Continuous white noise of unit PSD sampled at dt has variance 1/dt.
-        noise = rng.standard_normal(n) / math.sqrt(dt_s)
+        # The forms above take white noise of unit one-sided PSD over ω (rad/s); sampled at dt it has
+        # the bandwidth π/dt, hence the variance π/dt.
+        noise = rng.standard_normal(n) * math.sqrt(math.pi / dt_s)
         b, a, _ = signal.cont2discrete((num, den), dt_s, method="zoh")
         out[:, axis] = signal.lfilter(np.ravel(b), np.ravel(a), noise)
     return out
@@ -670,17 +671,19 @@ def fly_mission(scenario: Scenario, mission: mi.Mission,
                 climb = f"; its steepest climb at that airspeed is {limit:.0f}°"
         raise EnvelopeError(f"{scenario.source}: start velocity {np.round(v_start, 2).tolist()} m/s is outside the "
                             f"flight envelope: {exc}{climb}") from None
-    if wind_m_s > 0:  # trim resets the wind: restart from the trimmed state with the wind in the IC
-        fdm["ic/vw-north-fps"] = wind[1] / FT
-        fdm["ic/vw-east-fps"] = wind[0] / FT
-        fdm["ic/vw-down-fps"] = 0.0
-        fdm["ic/vt-fps"] = vtas / FT
-        fdm["ic/alpha-deg"] = tr.alpha_deg
-        fdm["ic/beta-deg"] = 0.0
+    if wind_m_s > 0:
+        # Trim and run_ic reset the wind (and ic/vw-* does not hold): restart at the trimmed attitude with
+        # the scenario's *ground* velocity, then put the wind in; the air velocity is then the trimmed one.
         fdm["ic/theta-deg"] = tr.theta_deg
         fdm["ic/psi-true-deg"] = heading
         fdm["ic/phi-deg"] = 0.0
+        fdm["ic/vn-fps"] = v_start[1] / FT
+        fdm["ic/ve-fps"] = v_start[0] / FT
+        fdm["ic/vd-fps"] = -v_start[2] / FT
         fdm.run_ic()
+        fdm["atmosphere/wind-north-fps"] = wind[1] / FT
+        fdm["atmosphere/wind-east-fps"] = wind[0] / FT
+        fdm["atmosphere/wind-down-fps"] = 0.0
         fdm["fcs/throttle-cmd-norm"] = tr.throttle
         fdm["fcs/pitch-trim-cmd-norm"] = tr.pitch_trim
 
@@ -750,7 +753,8 @@ def fly_mission(scenario: Scenario, mission: mi.Mission,
         pos = read_pos()
         vn, ve, vd = fdm["velocities/v-north-fps"] * FT, fdm["velocities/v-east-fps"] * FT, \
             fdm["velocities/v-down-fps"] * FT
-        tas = fdm["velocities/vt-fps"] * FT
+        # (right after run_ic JSBSim still reports the airspeed without the wind it was just given)
+        tas = fdm["velocities/vt-fps"] * FT if step else vtas
         phi, theta, psi = fdm["attitude/phi-rad"], fdm["attitude/theta-rad"], fdm["attitude/psi-rad"]
         pr, qr = fdm["velocities/p-rad_sec"], fdm["velocities/q-rad_sec"]
         if not all(map(math.isfinite, (pos[0], pos[1], pos[2], tas, phi, theta))) or pos[2] < -50.0:
@@ -798,7 +802,7 @@ def fly_mission(scenario: Scenario, mission: mi.Mission,
         v_s = max(tas, 8.0)
         scale = (17.0 / v_s) ** 2
         p_dem = min(max((roll_dem - phi) / 0.4, -2.0), 2.0)
-        i_roll = min(max(i_roll + 0.3 * (roll_dem - phi) * dt, -0.1), 0.1)
+        i_roll = min(max(i_roll + 0.05 * (roll_dem - phi) * dt, -0.03), 0.03)
         aileron = (p_dem * (2.0 / (2.0 * v_s)) * 0.26 / 0.08 + scale * 0.08 * (p_dem - pr) + i_roll) / 0.436
         q_turn = G / v_s * math.sin(phi) * math.tan(phi) if abs(phi) < 1.3 else 0.0
         e_th = pitch_dem - theta
