@@ -1,0 +1,134 @@
+"""``mavplan validate`` end to end: paper missions, a mission into a box, outputs, exit codes."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from mavplan.cli import main
+from mavplan.formats import write_waypoints
+from mavplan.trajectory import plan_to_json
+
+from test_flight import mission as straight_mission  # noqa: E402  (tests/ is on sys.path under pytest)
+from test_flight import scenario as flight_scenario
+
+SCENARIO_WITH_BOX = """
+name = "into-a-box"
+[origin]
+lat_deg = -35.363261
+lon_deg = 149.165230
+alt_amsl_m = 584.0
+[vehicle]
+v_max_m_s = 36.0
+a_max_m_s2 = [2.0, 2.0, 2.0]
+[start]
+pos_m = [0.0, 0.0, 40.0]
+vel_m_s = [0.0, 17.0, 0.0]
+[goal]
+pos_m = [0.0, 400.0, 40.0]
+[planner]
+horizon_s = 30.0
+dt_s = 0.15
+safety_margin_m = 2.0
+[[obstacles]]
+name = "tower"
+min_m = [-10.0, 190.0, 0.0]
+max_m = [10.0, 210.0, 60.0]
+"""
+
+
+def _plan_file(tmp_path, paper_plan_of, n):
+    scenario, traj = paper_plan_of(n)
+    path = tmp_path / f"paper-{n}.json"
+    path.write_text(plan_to_json(scenario, traj))
+    return path
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_paper_missions_fly_clear_of_the_boxes(tmp_path, paper_plan_of, n, capsys):
+    plan = _plan_file(tmp_path, paper_plan_of, n)
+    report, track, plot = tmp_path / "r.json", tmp_path / "t.csv", tmp_path / "f.png"
+    rc = main(["validate", str(plan), "--report", str(report), "--track", str(track), "--plot", str(plot)])
+    err = capsys.readouterr().err
+    d = json.loads(report.read_text())
+    assert rc == 0, err
+    assert d["passed"] is True and d["end_reason"] == "goal"
+    assert d["min_clearance_m"] > 0.0
+    assert len(d["max_abs_acc_m_s2"]) == 3 and d["goal_miss_m"] < 25.0
+    lines = track.read_text().splitlines()
+    assert lines[0] == "t_s,x_m,y_m,z_m"
+    rows = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    assert np.allclose(rows[0, 1:], paper_plan_of(n)[0].start_pos_m, atol=0.01)
+    assert np.median(np.diff(rows[:, 0])) <= 1 / 50
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "min clearance" in err
+
+
+def test_paper_scenario_3_is_outside_the_envelope(tmp_path, paper_plan_of, capsys):
+    plan = _plan_file(tmp_path, paper_plan_of, 3)
+    rc = main(["validate", str(plan), "--report", str(tmp_path / "r.json")])
+    err = capsys.readouterr().err
+    assert rc == 9
+    assert "outside the flight envelope" in err and "66°" in err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert not (tmp_path / "r.json").exists()
+
+
+def test_mission_flown_straight_into_a_box_is_caught(tmp_path, capsys):
+    scen = tmp_path / "box.toml"
+    scen.write_text(SCENARIO_WITH_BOX)
+    sc = flight_scenario()
+    wp = tmp_path / "into.waypoints"
+    wp.write_text(write_waypoints(straight_mission(sc, [(0, 0, 40), (0, 200, 40), (0, 400, 40)])))
+    report = tmp_path / "r.json"
+    rc = main(["validate", str(wp), "--scenario", str(scen), "--report", str(report),
+               "--params", str(_parm(tmp_path))])
+    err = capsys.readouterr().err
+    assert rc == 8
+    assert "enters tower" in err
+    d = json.loads(report.read_text())
+    assert d["passed"] is False and d["min_clearance_m"] < -5.0
+
+
+def _parm(tmp_path):
+    p = tmp_path / "m.parm"
+    p.write_text("NAVL1_PERIOD 8\nWP_RADIUS 10\nAIRSPEED_CRUISE 17\n")
+    return p
+
+
+def test_wind_moves_the_track(tmp_path, capsys):
+    scen = tmp_path / "clear.toml"
+    scen.write_text(SCENARIO_WITH_BOX.split("[[obstacles]]")[0])
+    sc = flight_scenario(goal=(300.0, 200.0, 40.0))
+    scen.write_text(scen.read_text().replace("pos_m = [0.0, 400.0, 40.0]", "pos_m = [300.0, 200.0, 40.0]"))
+    wp = tmp_path / "turn.waypoints"
+    wp.write_text(write_waypoints(straight_mission(sc, [(0, 0, 40), (0, 200, 40), (300, 200, 40)])))
+    tracks = []
+    for k, wind in enumerate(("0", "6")):
+        out = tmp_path / f"t{k}.csv"
+        assert main(["validate", str(wp), "--scenario", str(scen), "--params", str(_parm(tmp_path)),
+                     "--wind", wind, "--wind-dir-deg", "270", "--track", str(out), "--quiet"]) == 0
+        tracks.append(np.loadtxt(out, delimiter=",", skiprows=1))
+    assert capsys.readouterr().err == ""
+    calm, windy = tracks
+    at = lambda track, t: track[np.searchsorted(track[:, 0], t)]  # noqa: E731
+    assert at(windy, 20.0)[1] - at(calm, 20.0)[1] > 10.0  # the west wind carries it further east
+    assert windy[-1, 0] < calm[-1, 0] - 2.0               # and it reaches the goal sooner
+
+
+def test_refusals_come_before_flying(tmp_path, capsys):
+    scen = tmp_path / "box.toml"
+    scen.write_text(SCENARIO_WITH_BOX)
+    existing = tmp_path / "r.json"
+    existing.write_text("keep me")
+    wp = tmp_path / "m.waypoints"
+    wp.write_text(write_waypoints(straight_mission(flight_scenario(), [(0, 0, 40), (0, 400, 40)])))
+    assert main(["validate", str(wp), "--scenario", str(scen), "--report", str(existing)]) == 2
+    assert existing.read_text() == "keep me"
+    assert main(["validate", str(wp)]) == 2                     # a mission file needs its scenario
+    assert main(["validate", str(wp), "--scenario", str(scen), "--wind", "-3"]) == 2
+    assert main(["validate", str(wp), "--scenario", str(scen), "--plot", str(tmp_path / "x.gif")]) == 2
+    err = capsys.readouterr().err
+    assert "already exists" in err and "--scenario" in err and "Traceback" not in err

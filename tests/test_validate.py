@@ -1,0 +1,107 @@
+"""Pure checks of a flown track: boxes, ground, margin used, path accelerations, goal, report."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from mavplan.flight import ArduPlaneParams, FlightLog
+from mavplan.scenario import scenario_from_dict
+from mavplan.validate import path_accelerations, validate_flight
+
+
+def scenario(boxes=(((40.0, -10.0, 0.0), (60.0, 10.0, 30.0)),), goal=(100.0, 0.0, 20.0), margin=2.0):
+    return scenario_from_dict({
+        "name": "unit", "origin": {"lat_deg": -35.36, "lon_deg": 149.16, "alt_amsl_m": 584.0},
+        "vehicle": {"v_max_m_s": 36.0, "a_max_m_s2": [2.0, 2.0, 2.0]},
+        "start": {"pos_m": [0.0, 0.0, 20.0], "vel_m_s": [17.0, 0.0, 0.0]}, "goal": {"pos_m": list(goal)},
+        "planner": {"horizon_s": 20.0, "dt_s": 0.15, "safety_margin_m": margin},
+        "obstacles": [{"name": f"b{i}", "min_m": list(lo), "max_m": list(hi)} for i, (lo, hi) in enumerate(boxes)],
+    })
+
+
+def log_of(pos, t=None, vel=None, airspeed=17.0, end="goal"):
+    pos = np.asarray(pos, float)
+    t = np.arange(len(pos)) * 0.01 if t is None else np.asarray(t, float)
+    vel = np.gradient(pos, t, axis=0) if vel is None else np.asarray(vel, float)
+    m = len(t)
+    return FlightLog(t_s=t, pos_m=pos, vel_m_s=vel, airspeed_m_s=np.full(m, airspeed), roll_rad=np.zeros(m),
+                     pitch_rad=np.zeros(m), throttle=np.zeros(m), height_demand_m=pos[:, 2],
+                     target_seq=np.zeros(m, int), end_reason=end, wall_time_s=0.01, params=ArduPlaneParams())
+
+
+def line(a, b, n=1000):
+    return np.linspace(a, b, n)
+
+
+def test_track_through_a_box_fails_with_its_depth():
+    r = validate_flight(scenario(), log_of(line((0, 0, 20), (100, 0, 20))))
+    assert not r.passed
+    assert r.min_clearance_m == pytest.approx(-10.0, abs=0.1)  # 10 m deep: the half width in y
+    assert r.obstacles[0].margin_used > 1.0
+    assert any("enters b0" in f for f in r.failures)
+
+
+def test_track_over_the_box_passes_and_reports_margin_used():
+    r = validate_flight(scenario(), log_of(line((0, 0, 31), (100, 0, 31))))  # 1 m above the 30 m top
+    assert r.passed, r.failures
+    assert r.min_clearance_m == pytest.approx(1.0, abs=1e-6)
+    assert r.obstacles[0].margin_used == pytest.approx(0.5)  # 1 m of the 2 m margin eaten
+    assert r.goal_miss_m == pytest.approx(11.0, abs=0.01)
+
+
+def test_below_ground_fails():
+    pts = line((0, 30, 20), (100, 30, -1))
+    r = validate_flight(scenario(), log_of(pts))
+    assert not r.passed
+    assert any("below the ground" in f for f in r.failures)
+    assert r.min_height_m == pytest.approx(-1.0)
+
+
+def test_not_reaching_the_goal_fails():
+    r = validate_flight(scenario(), log_of(line((0, 30, 20), (50, 30, 20)), end="timeout"))
+    assert not r.passed and any("did not reach" in f for f in r.failures)
+
+
+def test_stall_fails():
+    r = validate_flight(scenario(), log_of(line((0, 30, 20), (100, 30, 20)), airspeed=7.0))
+    assert not r.passed and any("stall" in f for f in r.failures)
+
+
+def test_path_acceleration_of_a_steady_turn_is_v2_over_r():
+    """A steady 3.2 m/s² turn: the body axis reads udot = vdot = 0; the path does not."""
+    v, r = 16.0, 80.0
+    t = np.arange(0, 20, 0.01)
+    w = v / r
+    pos = np.column_stack([r * np.sin(w * t), r * (1 - np.cos(w * t)), np.full_like(t, 20.0)])
+    vel = np.column_stack([v * np.cos(w * t), v * np.sin(w * t), np.zeros_like(t)])
+    acc = path_accelerations(t, vel, 0.15)
+    mag = np.linalg.norm(acc[20:-20], axis=1)
+    assert np.allclose(mag, v * v / r, rtol=1e-3)
+    rep = validate_flight(scenario(boxes=()), log_of(pos, t, vel))
+    assert max(rep.max_abs_acc_m_s2[:2]) == pytest.approx(v * v / r, rel=0.01)
+    assert not rep.acc_within_tolerance and rep.passed          # reported, not failed ...
+    strict = validate_flight(scenario(boxes=()), log_of(pos, t, vel), strict_acc=True)
+    assert not strict.passed                                    # ... unless asked to
+    assert any("acceleration" in f for f in strict.failures)
+
+
+def test_gentle_acceleration_is_within_tolerance():
+    t = np.arange(0, 10, 0.01)
+    pos = np.column_stack([17 * t + 0.5 * 1.0 * t**2, np.zeros_like(t), np.full_like(t, 20.0)])
+    rep = validate_flight(scenario(boxes=()), log_of(pos, t))
+    assert rep.acc_within_tolerance
+    assert rep.p99_abs_acc_m_s2[0] == pytest.approx(1.0, abs=0.02)
+
+
+def test_report_dict_is_json_with_the_promised_keys():
+    r = validate_flight(scenario(), log_of(line((0, 0, 31), (100, 0, 31))))
+    d = json.loads(json.dumps(r.to_dict()))
+    for key in ("passed", "min_clearance_m", "goal_miss_m", "max_abs_acc_m_s2", "obstacles", "real_time_factor"):
+        assert key in d
+    assert d["passed"] is True and len(d["max_abs_acc_m_s2"]) == 3
+    assert all(math.isfinite(v) for v in d["max_abs_acc_m_s2"])
+    assert d["sample_rate_hz"] == pytest.approx(100.0)
