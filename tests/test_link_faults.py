@@ -177,3 +177,12 @@ def test_changed_param_alone_is_a_mismatch():
     with vehicle_link() as (v, link):
         with pytest.raises(MissionMismatchError, match="FENCE_ENABLE: 300 sent, the vehicle holds 127"):
             upload_mission(link, mission, FAST, send_params=True)
+
+
+def test_px4_mission_is_refused_by_an_ardupilot_vehicle_before_anything_is_sent():
+    from mavplan.errors import InputError
+
+    with vehicle_link() as (v, link):
+        with pytest.raises(InputError, match="built for PX4"):
+            upload_mission(link, replace(NEW, autopilot="px4"), FAST)
+    assert onboard_vs(v, OLD).ok and v.uploads_completed == 0

@@ -162,7 +162,6 @@ def upload_from_args(args: argparse.Namespace, mission: Any) -> None:
     try:
         say(f"{url}: autopilot system {link.target_system} component {link.target_component}"
             f"{' (ArduPilot)' if link.is_ardupilot else ''}")
-        _check_autopilot(link, mission)
         try:
             report = upload_mission(link, mission, timeouts, send_params=send_params, progress=bar,
                                     log=lambda m: (bar.end(), say(m)))
@@ -177,17 +176,6 @@ def upload_from_args(args: argparse.Namespace, mission: Any) -> None:
     parts = ", ".join(f"{n} {k} items" for k, n in report.verified.items())
     extra = f", {len(report.params)} parameters set and read back" if report.params else ""
     say(f"verified by read-back: {parts}{extra} ({report.duration_s:.2f} s, {report.resends} resends)")
-
-
-def _check_autopilot(link: Any, mission: Any) -> None:
-    """Refuse a mission whose home-row convention does not match the vehicle's firmware."""
-    px4_vehicle = link.autopilot == 12  # MAV_AUTOPILOT_PX4
-    if link.is_ardupilot and mission.autopilot == "px4":
-        raise InputError("the mission was built for PX4 (no home row) but the vehicle is ArduPilot, which takes "
-                         "seq 0 as home: rebuild it with --autopilot ardupilot")
-    if px4_vehicle and mission.autopilot == "ardupilot":
-        raise InputError("the mission was built for ArduPilot (home row at seq 0) but the vehicle is PX4, which "
-                         "would fly to it: rebuild it with --autopilot px4")
 
 
 def run_upload(args: argparse.Namespace) -> int:

@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
-from mavplan.errors import LinkError, MissionMismatchError
+from mavplan.errors import InputError, LinkError, MissionMismatchError
 from mavplan.items import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, Mission, MissionItem
 from mavplan.link.connection import VehicleLink
 from mavplan.link.mission_protocol import (Progress, Timeouts, TransferFailed, clear_items, download_items,
@@ -21,6 +21,7 @@ from mavplan.link.params import ParamOutcome, set_params
 from mavplan.link.verify import Comparison, compare_items
 
 Log = Callable[[str], None]
+MAV_AUTOPILOT_PX4 = 12
 
 
 @dataclass(frozen=True)
@@ -61,12 +62,23 @@ def _after_failure(link: VehicleLink, items: tuple[MissionItem, ...], mission_ty
     return LinkError(f"{exc}; now {cmp.describe()}")
 
 
+def check_autopilot(link: VehicleLink, mission: Mission) -> None:
+    """Refuse a mission whose home-row convention does not match the vehicle's firmware."""
+    if link.is_ardupilot and mission.autopilot == "px4":
+        raise InputError("the mission was built for PX4 (no home row) but the vehicle is ArduPilot, which takes "
+                         "seq 0 as home: rebuild it with --autopilot ardupilot")
+    if link.autopilot == MAV_AUTOPILOT_PX4 and mission.autopilot == "ardupilot":
+        raise InputError("the mission was built for ArduPilot (home row at seq 0) but the vehicle is PX4, which "
+                         "would fly to it: rebuild it with --autopilot px4")
+
+
 def upload_mission(link: VehicleLink, mission: Mission, timeouts: Timeouts = Timeouts(), *,
                    send_params: bool = False, progress: Progress | None = None, log: Log | None = None,
                    ) -> UploadReport:
     """Upload the mission items, then the fence (if the mission has one), verify each by read-back, then
     (``send_params``) set ``mission.params``.  Raises LinkError / MissionMismatchError; returns only when
     the vehicle holds everything as sent."""
+    check_autopilot(link, mission)
     t0 = time.monotonic()
     notes: list[str] = []
     verified: dict[str, int] = {}
