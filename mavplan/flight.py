@@ -646,10 +646,11 @@ def fly_mission(scenario: Scenario, mission: mi.Mission,
         raise InputError(f"wind must be within 0–30 m/s, got {wind_m_s}")
     if not math.isfinite(wind_from_deg):
         raise InputError(f"wind direction must be finite, got {wind_from_deg}")
+    if max_time_s is not None and not (math.isfinite(max_time_s) and max_time_s > 0):
+        raise InputError(f"max_time_s must be > 0, got {max_time_s}")
     p = params_from(mission.params if params is None else params)
     navs, leading_speeds = _route(scenario, mission)
     k0, k_end = _start_and_end(scenario, navs)
-    t_wall0 = time.perf_counter()
 
     start = np.asarray(scenario.start_pos_m, float)
     v_start = np.asarray(scenario.start_vel_m_s, float)
@@ -660,6 +661,11 @@ def fly_mission(scenario: Scenario, mission: mi.Mission,
     gamma = math.degrees(math.atan2(v_air[2], float(np.hypot(v_air[0], v_air[1]))))
     heading = math.degrees(math.atan2(v_air[0], v_air[1])) % 360.0
     lat0, lon0, alt0 = enu_to_geodetic(scenario.origin, start[None, :])[0]
+    dt = 1.0 / SIM_HZ
+    if max_time_s is None:
+        max_time_s = 3.0 * scenario.planner.horizon_s + 30.0
+    gusts = dryden_gusts(turbulence, seed, vtas, max(start[2], scenario.goal_pos_m[2]), max_time_s, dt)
+    t_wall0 = time.perf_counter()  # the real-time factor counts the model, the trim and the flight
     fdm = load_model()
     try:
         tr = trim(fdm, vtas, gamma, heading, alt0, lat0, lon0, scenario.origin.alt_amsl_m)
@@ -687,11 +693,7 @@ def fly_mission(scenario: Scenario, mission: mi.Mission,
         fdm["fcs/throttle-cmd-norm"] = tr.throttle
         fdm["fcs/pitch-trim-cmd-norm"] = tr.pitch_trim
 
-    dt = 1.0 / SIM_HZ
-    if max_time_s is None:
-        max_time_s = 3.0 * scenario.planner.horizon_s + 30.0
     n_max = int(max_time_s * SIM_HZ) + 1
-    gusts = dryden_gusts(turbulence, seed, vtas, max(start[2], scenario.goal_pos_m[2]), max_time_s, dt)
 
     # local linearisation of geodetic → NE for the controller (cm-accurate over a few km); the log uses pymap3d
     a_wgs, e2 = 6378137.0, 6.69437999014e-3
