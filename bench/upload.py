@@ -22,7 +22,6 @@ import statistics
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
 
 N_ITEMS = 200
 

@@ -10,7 +10,7 @@ from dataclasses import replace
 
 import pytest
 
-from mavplan.errors import LinkError, MissionMismatchError
+from mavplan.errors import MissionMismatchError
 from mavplan.items import FRAME_GLOBAL_RELATIVE_ALT, MISSION_TYPE_FENCE
 from mavplan.link import Timeouts, clear_mission, connect, download_mission, upload_mission
 from mavplan.link.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
