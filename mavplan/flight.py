@@ -91,8 +91,8 @@ class ArduPlaneParams:
     glide_slope_min_m: float = 15.0       # GLIDE_SLOPE_MIN
 
     def to_dict(self) -> dict[str, float]:
-        return {name: getattr(self, attr) for name, attr in _PARAM_NAMES.items() if name != "TRIM_ARSPD_CM"
-                and name != "LIM_ROLL_CD" and name != "ARSPD_FBW_MIN" and name != "ARSPD_FBW_MAX"}
+        """The values under their ArduPlane 4.5 names (the aliases of older firmware left out)."""
+        return {name: getattr(self, attr) for name, attr in _PARAM_NAMES.items() if name not in _ALIASES}
 
 
 _PARAM_NAMES = {
@@ -110,6 +110,7 @@ _PARAM_NAMES = {
     "TECS_SPDWEIGHT": "tecs_spdweight", "TECS_RLL2THR": "tecs_rll2thr", "GLIDE_SLOPE_MIN": "glide_slope_min_m",
 }
 _CENTI = {"TRIM_ARSPD_CM", "LIM_ROLL_CD"}
+_ALIASES = {"TRIM_ARSPD_CM", "LIM_ROLL_CD", "ARSPD_FBW_MIN", "ARSPD_FBW_MAX"}
 
 
 def params_from(pairs: Iterable[tuple[str, float]] | Mapping[str, float] | None,

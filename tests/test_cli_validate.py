@@ -132,3 +132,14 @@ def test_refusals_come_before_flying(tmp_path, capsys):
     assert main(["validate", str(wp), "--scenario", str(scen), "--plot", str(tmp_path / "x.gif")]) == 2
     err = capsys.readouterr().err
     assert "already exists" in err and "--scenario" in err and "Traceback" not in err
+
+
+def test_scenario_file_is_planned_then_flown(tmp_path, capsys):
+    from conftest import MISSIONS
+
+    report = tmp_path / "r.json"
+    rc = main(["validate", str(MISSIONS / "paper-2.toml"), "--report", str(report), "--quiet"])
+    assert rc == 0, capsys.readouterr().err
+    d = json.loads(report.read_text())
+    assert d["passed"] and d["params"]["TECS_HDEM_TCONST"] < 3.0  # the mission's own parameters were flown
+    assert capsys.readouterr().err == ""
