@@ -28,6 +28,10 @@ from mavplan import milp, reach
 from mavplan.scenario import Scenario
 
 TOL_M = 1e-6
+DIVE_EVERY = 25
+"""Without a plan, every this many nodes the search dives (follows the best child) ..."""
+DIVE_DEPTH = 400
+"""... at most this deep."""
 
 
 @dataclass(order=True)
@@ -39,6 +43,7 @@ class _Node:
     hi: np.ndarray = field(compare=False)
     costs: list = field(compare=False)
     xs: list = field(compare=False)
+    bases: list = field(compare=False)
 
 
 @dataclass
@@ -117,16 +122,15 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
     counter = 0
     unknown = False
 
-    def evaluate(K: int, lo: np.ndarray, hi: np.ndarray, costs: list, xs: list, redo: tuple[int, ...]
-                 ) -> _Node | None:
+    def evaluate(K: int, lo: np.ndarray, hi: np.ndarray, costs: list, xs: list, bases: list,
+                 redo: tuple[int, ...]) -> _Node | None:
         nonlocal counter, unknown
-        costs = list(costs)
-        xs = list(xs)
+        costs, xs, bases = list(costs), list(xs), list(bases)
         for i in redo:
-            r = axes[i].relax(lo[:, i], hi[:, i])
+            r = axes[i].relax(lo[:, i], hi[:, i], bases[i])
             if r is None:
                 return None
-            costs[i], xs[i] = r
+            costs[i], xs[i], bases[i] = r
             if xs[i] is None:
                 unknown = True
                 return None
@@ -134,7 +138,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         if lb >= ub - rel_gap * max(abs(ub), 1e-9):
             return None
         counter += 1
-        return _Node(lb, -counter, K, lo, hi, costs, xs)  # ties: newest (deepest) first
+        return _Node(lb, -counter, K, lo, hi, costs, xs, bases)  # ties: newest (deepest) first
 
     for K in steps:
         if time.monotonic() > deadline:
@@ -146,23 +150,13 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         lo[K], hi[K] = goal, goal
         if reach.force_faces(scenario, lo, hi) is None:
             continue
-        node = evaluate(K, lo, hi, [0.0] * 3, [None] * 3, (0, 1, 2))
+        node = evaluate(K, lo, hi, [0.0] * 3, [None] * 3, [None] * 3, (0, 1, 2))
         if node is not None:
             heapq.heappush(heap, node)
 
-    nodes = 0
-    stopped = False
-    last_report = -math.inf
-    while heap:
-        now = time.monotonic()
-        if nodes >= max_nodes or now > deadline or (best_acc is None and now - t0 > give_up_without_plan_s):
-            stopped = True
-            break
-        node = heapq.heappop(heap)
-        if node.lb >= ub - rel_gap * max(abs(ub), 1e-9):
-            heap.clear()
-            break
-        nodes += 1
+    def expand(node: _Node) -> list[_Node] | None:
+        """The children of ``node``, or None when its relaxation is a plan (then the incumbent is updated)."""
+        nonlocal ub, best_acc, best_K, first
         pos = np.stack([node.xs[i][P:P + n + 1] for i in range(3)], axis=1)
         bad = _violation(scenario, pos, segments)
         if bad is None:
@@ -175,10 +169,11 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
                     first = time.monotonic() - t0
                 if progress is not None:
                     progress.say(f"new incumbent {ub:.4f} (arrival step {best_K})", force=True)
-            continue
+            return None
         kind, k, b = bad
         box = boxes[b]
         ks = (k,) if kind == "step" else (k, k + 1)
+        children = []
         for s, (i, sg) in enumerate(milp.FACES):
             lo, hi = node.lo.copy(), node.hi.copy()
             if kind == "step":
@@ -192,9 +187,50 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
                     hi[kk, i] = min(hi[kk, i], face)
             if any(lo[kk, i] > hi[kk, i] + 1e-9 for kk in ks):
                 continue
-            child = evaluate(node.K, lo, hi, node.costs, node.xs, (i,))
+            child = evaluate(node.K, lo, hi, node.costs, node.xs, node.bases, (i,))
             if child is not None:
-                heapq.heappush(heap, child)
+                children.append(child)
+        return children
+
+    def prunable(node: _Node) -> bool:
+        return node.lb >= ub - rel_gap * max(abs(ub), 1e-9)
+
+    nodes = 0
+    since_dive = DIVE_EVERY
+    stopped = False
+    last_report = -math.inf
+    while heap:
+        now = time.monotonic()
+        if nodes >= max_nodes or now > deadline or (best_acc is None and now - t0 > give_up_without_plan_s):
+            stopped = True
+            break
+        node = heapq.heappop(heap)
+        if prunable(node):
+            heap.clear()
+            break
+        # Without a plan yet, dive now and then: follow the best child down (its siblings stay open), which
+        # finds a first plan early; it changes the order of the search only, not what it proves.
+        dive = DIVE_DEPTH if best_acc is None and since_dive >= DIVE_EVERY else 0
+        since_dive = 0 if dive else since_dive + 1
+        while node is not None:
+            nodes += 1
+            children = expand(node)
+            node = None
+            if not children:
+                break
+            if dive > 0:
+                dive -= 1
+                children.sort()
+                node, rest = children[0], children[1:]
+            else:
+                rest = children
+            for c in rest:
+                if not prunable(c):
+                    heapq.heappush(heap, c)
+            if node is not None and (prunable(node) or time.monotonic() > deadline):
+                if not prunable(node):
+                    heapq.heappush(heap, node)
+                node = None
         now = time.monotonic()
         if progress is not None and now - last_report >= 1.0:
             last_report = now

@@ -46,6 +46,7 @@ class AxisLP:
         hi = np.maximum(hi, lo)
         h = milp.new_highs()
         h.setOptionValue("threads", 1)
+        h.setOptionValue("presolve", "off")  # tiny LPs re-solved from a warm basis: presolve only costs time
         inf = highspy.kHighsInf
         ncol = 4 * n + 2
         self.P, self.V, self.AP, self.AM = 0, n + 1, 2 * n + 2, 3 * n + 2
@@ -74,14 +75,23 @@ class AxisLP:
         h.addRows(nrow, rlo, rhi, len(idx), np.asarray(starts, np.int32), np.asarray(idx, np.int32),
                   np.asarray(val, float))
         self.budget_row = nrow - 1
+        self._cost_is_min = False
+        self._budget_free = False
         self.h = h
         self._all_cols = np.arange(ncol, dtype=np.int32)
 
-    def _solve(self, cost: np.ndarray) -> float | None | str:
-        """Optimal value, None when proved infeasible (twice, the second time from scratch), "unknown" else."""
+    def _solve(self, cost: np.ndarray | None, basis=None) -> float | None | str:  # noqa: ANN001
+        """Optimal value, None when proved infeasible (twice, the second time from scratch), "unknown" else.
+
+        ``cost`` None keeps the current objective; ``basis`` (a ``highspy.HighsBasis``) is a warm start.
+        """
         import highspy
 
-        self.h.changeColsCost(len(cost), self._all_cols, cost)
+        if cost is not None:
+            self.h.changeColsCost(len(cost), self._all_cols, cost)
+            self._cost_is_min = cost is self.cost
+        if basis is not None:
+            self.h.setBasis(basis)
         for attempt in range(2):
             self.h.run()
             st = self.h.getModelStatus()
@@ -95,6 +105,7 @@ class AxisLP:
         if not self.feasible_bounds:
             return math.inf
         self.h.changeRowBounds(self.budget_row, 0.0, _BIG)
+        self._budget_free = True
         v = self._solve(self.cost)
         if v == "unknown":
             return 0.0  # a valid (weak) lower bound
@@ -102,6 +113,7 @@ class AxisLP:
 
     def set_budget(self, budget: float) -> None:
         self.h.changeRowBounds(self.budget_row, 0.0, float(budget))
+        self._budget_free = False
 
     def extent(self, k: int) -> tuple[float, float] | None:
         """(min, max) position at step k under the current budget (±inf where unknown); None when infeasible."""
@@ -116,22 +128,25 @@ class AxisLP:
             return None
         return (-math.inf if lo == "unknown" else float(lo)), (math.inf if hi == "unknown" else -float(hi))
 
-    def relax(self, lo: np.ndarray, hi: np.ndarray) -> tuple[float, np.ndarray] | None:
-        """Least cost of this axis within position bounds lo, hi (N+1,) and its positions (N+1,) (and acc (N,)).
+    def relax(self, lo: np.ndarray, hi: np.ndarray, basis=None):  # noqa: ANN001, ANN201
+        """Least cost of this axis within position bounds lo, hi (N+1,): (cost, solution x (4N+2,), basis).
 
-        Returns None when proved infeasible; a cost of 0 with no profile when HiGHS could not decide.
+        Returns None when proved infeasible; (0, None, None) when HiGHS could not decide.  ``basis`` is a warm
+        start (the parent node's), the returned basis warm-starts the children.
         """
         if np.any(lo > hi + 1e-9):
             return None
-        self.h.changeRowBounds(self.budget_row, 0.0, _BIG)
+        if not self._budget_free:
+            self.h.changeRowBounds(self.budget_row, 0.0, _BIG)
+            self._budget_free = True
         self.set_pos_bounds(lo, hi)
-        v = self._solve(self.cost)
+        v = self._solve(None if self._cost_is_min else self.cost, basis)
         if v is None:
             return None
         if v == "unknown":
-            return 0.0, None
+            return 0.0, None, None
         x = np.asarray(self.h.getSolution().col_value, float)
-        return float(v), x
+        return float(v), x, self.h.getBasis()
 
     def set_pos_bounds(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Replace the position bounds (N+1,) of this axis."""
