@@ -84,10 +84,8 @@ class Progress:
 
 
 def run_highs(model: milp.Model, time_limit_s: float, progress: Progress | None = None, *,
-              start: np.ndarray | None = None, cutoff: float | None = None, what: str = "") -> RunResult:
+              cutoff: float | None = None, what: str = "") -> RunResult:
     """Solve ``model`` with HiGHS (single thread, log off) within ``time_limit_s``; never raises on status."""
-    import highspy
-
     h = milp.new_highs()
     h.setOptionValue("threads", THREADS)
     h.setOptionValue("random_seed", 0)
@@ -117,11 +115,6 @@ def run_highs(model: milp.Model, time_limit_s: float, progress: Progress | None 
 
     h.cbMipImprovingSolution.subscribe(on_solution)
     h.cbMipInterrupt.subscribe(on_tick)
-    if start is not None:
-        sol = highspy.HighsSolution()
-        sol.col_value = list(map(float, start))
-        sol.value_valid = True
-        h.setSolution(sol)
     h.run()
     elapsed = time.monotonic() - t0
     ms = h.getModelStatus()
@@ -143,7 +136,7 @@ def run_highs(model: milp.Model, time_limit_s: float, progress: Progress | None 
         gap = max(0.0, gap) if math.isfinite(gap) else 0.0
     if x is not None and not first:
         first.append(elapsed)
-    h.clearCallbacks() if hasattr(h, "clearCallbacks") else None
+    h.clearCallbacks()
     return RunResult(ours, f"{key} ({name})", x, obj, bound, gap, elapsed, first[0] if first else None)
 
 
@@ -152,6 +145,16 @@ def reachability_check(scenario: Scenario, bounds: milp.StepBounds | None = None
 
     Uses the per-axis reachable interval from the start (|a_i| ≤ a_max_i, |v_i| ≤ V_max, floor/ceiling).
     """
+    p0, _ = milp.initial_state(scenario)
+    if scenario.planner.predict_initial_state:  # eq. (5) may move step 0 into a box or under the floor
+        fl, ce = scenario.planner.floor_z_m, scenario.planner.ceiling_z_m
+        if (fl is not None and p0[2] < fl) or (ce is not None and p0[2] > ce):
+            raise InfeasibleError(f"{scenario.name}: the predicted initial state (eq. 5) {p0.round(3).tolist()} "
+                                  "is outside the floor/ceiling")
+        for b, box in enumerate(scenario.inflated_obstacles):
+            if box.contains(tuple(p0)):
+                raise InfeasibleError(f"{scenario.name}: the predicted initial state (eq. 5) "
+                                      f"{p0.round(3).tolist()} is inside obstacles[{b}] grown by the margin")
     sb = milp.forward_bounds(scenario) if bounds is None else bounds
     goal = np.asarray(scenario.goal_pos_m, float)
     n = scenario.planner.n_steps

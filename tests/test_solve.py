@@ -147,3 +147,19 @@ def test_progress_goes_to_stderr_and_quiet_hides_it(capfd):
     out, err = capfd.readouterr()
     assert out == ""  # HiGHS's banner and log never reach stdout
     assert "incumbent" in err
+
+
+def test_eq5_predicted_initial_state_starts_one_step_ahead():
+    d = base(horizon_s=10.0, dt_s=0.5, predict_initial_state=True)
+    d["start"] = {"pos_m": [0.0, 0.0, 5.0], "vel_m_s": [10.0, 5.0, 0.0]}
+    d["goal"] = {"pos_m": [65.0, 32.5, 5.0]}  # coasting from the predicted state (5, 2.5, 5): step 12
+    traj = plan(scenario_from_dict(d), time_limit_s=30, quiet=True)
+    np.testing.assert_allclose(traj.pos_m[0], [5.0, 2.5, 5.0])
+    assert traj.objective == pytest.approx(0.0, abs=1e-7) and traj.arrival_step == 12
+
+
+def test_eq5_prediction_into_a_box_is_infeasible_before_solving():
+    d = base(horizon_s=10.0, dt_s=1.0, predict_initial_state=True)
+    d["obstacles"] = [{"min_m": [12.0, -5.0, 0.0], "max_m": [30.0, 5.0, 20.0]}]  # start is 10 m short of it
+    with pytest.raises(InfeasibleError, match=r"predicted initial state \(eq. 5\)"):
+        plan(scenario_from_dict(d), time_limit_s=30, quiet=True)
