@@ -110,7 +110,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
     deadline = t0 + time_limit_s
     base = milp.forward_bounds(scenario).intersect(milp.box_bounds(scenario))
     goal = np.asarray(scenario.goal_pos_m, float)
-    axes = [reach.AxisLP(scenario, i, None, base) for i in range(3)]
+    axes = [reach.AxisLP(scenario, i, base) for i in range(3)]
     boxes = scenario.inflated_obstacles
     P = axes[0].P
     n = scenario.planner.n_steps
@@ -148,7 +148,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         if np.any(goal < lo[K] - 1e-9) or np.any(goal > hi[K] + 1e-9):
             continue
         lo[K], hi[K] = goal, goal
-        if reach.force_faces(scenario, lo, hi) is None:
+        if milp.force_faces(scenario, lo, hi) is None:
             continue
         node = evaluate(K, lo, hi, [0.0] * 3, [None] * 3, [None] * 3, (0, 1, 2))
         if node is not None:

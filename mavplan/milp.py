@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import sparse
 
-from mavplan.scenario import Scenario
+from mavplan.scenario import Box, Scenario
 
 FACES = ((0, +1), (0, -1), (1, +1), (1, -1), (2, +1), (2, -1))  # (axis, +1: beyond max, -1: below min)
 FORMULATIONS = ("mavplan", "paper")
@@ -294,6 +294,44 @@ class _Rows:
         self.hi.append(hi)
 
 
+def open_faces(box: Box, lo: np.ndarray, hi: np.ndarray) -> list[int] | None:
+    """Faces of ``box`` that a point of the bound box [lo, hi] (3,) can be beyond; None when every point of
+    it is beyond one face already (the box needs no constraint there).  An empty list: it cannot avoid the box."""
+    faces = []
+    for s, (i, sg) in enumerate(FACES):
+        face = box.max_m[i] if sg > 0 else box.min_m[i]
+        if (sg > 0 and lo[i] >= face) or (sg < 0 and hi[i] <= face):
+            return None
+        if (sg > 0 and hi[i] >= face) or (sg < 0 and lo[i] <= face):
+            faces.append(s)
+    return faces
+
+
+def force_faces(scenario: Scenario, lo: np.ndarray, hi: np.ndarray) -> bool | None:
+    """Turn each (step, inflated box) with a single reachable face into a bound, in place on lo, hi (N+1, 3).
+
+    True: some bound changed; False: none did; None: some step cannot avoid some box (or the bounds are empty).
+    """
+    changed = False
+    for k in range(lo.shape[0]):
+        for box in scenario.inflated_obstacles:
+            faces = open_faces(box, lo[k], hi[k])
+            if faces is None:
+                continue
+            if not faces:
+                return None
+            if len(faces) == 1:
+                i, sg = FACES[faces[0]]
+                if sg > 0:
+                    lo[k, i] = box.max_m[i]
+                else:
+                    hi[k, i] = box.min_m[i]
+                changed = True
+    if np.any(lo > hi + 1e-9):
+        return None
+    return changed
+
+
 def segment_face(scenario: Scenario, b: int, s: int) -> float:
     """The face of box b that both ends of a step must be beyond for the step's arc to miss the real box.
 
@@ -357,44 +395,17 @@ def build(scenario: Scenario, formulation: str = "mavplan", *, bounds: StepBound
     beta_steps = () if fixed is not None else cand
 
     # --- which (step, box, face) need a binary; forced faces become bounds
-    plan_sides: list[tuple[int, int, list[int]]] = []
     if paper:
         plan_sides = [(k, b, list(range(6))) for k in range(n + 1) for b in range(len(boxes))]
     else:
-        changed = True
-        while changed:  # a forced face tightens a bound, which may force another box's face
-            changed = False
-            plan_sides = []
-            for k in range(n + 1):
-                for b, box in enumerate(boxes):
-                    faces = []
-                    free = False
-                    for s, (i, sg) in enumerate(FACES):
-                        face = box.max_m[i] if sg > 0 else box.min_m[i]
-                        if (sg > 0 and lo[k, i] >= face) or (sg < 0 and hi[k, i] <= face):
-                            free = True  # every point of the step's box is beyond this face
-                            break
-                        if (sg > 0 and hi[k, i] >= face) or (sg < 0 and lo[k, i] <= face):
-                            faces.append(s)
-                    if free:
-                        continue
-                    if not faces:
-                        raise ValueError(f"step {k} cannot avoid obstacle {b} within the bounds")
-                    if len(faces) == 1:
-                        i, sg = FACES[faces[0]]
-                        if sg > 0:
-                            lo[k, i] = box.max_m[i]
-                        else:
-                            hi[k, i] = box.min_m[i]
-                        changed = True
-                        continue
-                    plan_sides.append((k, b, faces))
-            if changed:
-                plan_sides = []
-                if np.any(lo > hi + 1e-9):
-                    raise ValueError("the bounds are empty once forced faces are applied")
-                continue
-    # intersample pairs need the sides of both steps
+        while True:  # a forced face tightens a bound, which may force another box's face
+            forced = force_faces(scenario, lo, hi)
+            if forced is None:
+                raise ValueError("some step cannot avoid an obstacle within the bounds")
+            if not forced:
+                break
+        plan_sides = [(k, b, faces) for k in range(n + 1) for b in range(len(boxes))
+                      if (faces := open_faces(boxes[b], lo[k], hi[k])) is not None]
     layout = Layout(n, len(boxes), beta_steps)
     for k, b, faces in plan_sides:
         for s in faces:

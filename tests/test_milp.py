@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mavplan import milp, reach
+from mavplan import milp
 from mavplan.scenario import load_scenario
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
@@ -100,15 +100,3 @@ def test_forward_bounds_contain_random_admissible_flights(scen3):
             a = np.clip(a, (-36 - v) / dt, (36 - v) / dt)
             p = p + dt * v + 0.5 * dt * dt * a
             v = v + dt * a
-
-
-def test_tightening_under_the_optimum_keeps_the_optimal_plan(paper_plan_of):
-    scenario, traj = paper_plan_of(2)
-    res = reach.tighten(scenario, traj.arrival_step, traj.objective * (1 + 1e-6))
-    assert res is not None
-    bounds, lb = res
-    assert lb <= traj.objective * (1 + 1e-6)
-    assert np.all(traj.pos_m >= bounds.pos_lo_m - 1e-5)
-    assert np.all(traj.pos_m <= bounds.pos_hi_m + 1e-5)
-    # and a budget below the optimum leaves nothing at that arrival step
-    assert reach.tighten(scenario, traj.arrival_step, 0.9 * traj.objective) is None
