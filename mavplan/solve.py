@@ -1,9 +1,12 @@
-"""Run HiGHS on the MILP of ``mavplan.milp``, map its statuses, and return a verified ``Trajectory``.
+"""Solve a scenario, map the solver's statuses to our results and errors, and return a verified ``Trajectory``.
 
-``plan(scenario)`` is the one call.  HiGHS runs single-threaded (``threads = 1``) with its log off; progress
-(elapsed, incumbent, bound, gap) goes to stderr about once a second unless ``quiet``.  HiGHS's statuses are
-translated in one table, ``STATUS``.  Every returned plan has passed ``mavplan.verify``; a cut between steps
-adds inter-sample rows for that (step, box) and the model is solved again (at most ``MAX_LAZY_ROUNDS`` times).
+``plan(scenario)`` is the one call.  Before solving, ``reachability_check`` refuses a goal that some axis cannot
+reach within the horizon.  The default formulation is the exact search of ``mavplan.branch`` (HiGHS LPs), with
+HiGHS's MILP on the tightened model of ``mavplan.milp`` as its fallback; ``formulation="paper"`` runs HiGHS's MILP
+on the literal model.  HiGHS runs single-threaded (``THREADS = 1``) with its log off; progress (elapsed,
+incumbent, bound, gap) goes to stderr about once a second unless ``quiet``.  HiGHS's model statuses are
+translated in one table, ``STATUS``.  Every returned plan has passed ``mavplan.verify``; a cut between steps adds
+an inter-sample constraint for that (step, box) and the problem is solved again (at most ``MAX_LAZY_ROUNDS``).
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ STATUS = {
     "kIterationLimit": "stopped",
     "kSolutionLimit": "stopped",
     "kInterrupt": "stopped",
-    "kObjectiveBound": "cutoff",
+    "kObjectiveBound": "stopped",
     "kObjectiveTarget": "stopped",
     "kUnbounded": "error",
     "kNotset": "error",
@@ -83,16 +86,13 @@ class Progress:
         print(f"[{now - self.t0:6.1f} s] {self.label}{text}", file=sys.stderr, flush=True)
 
 
-def run_highs(model: milp.Model, time_limit_s: float, progress: Progress | None = None, *,
-              cutoff: float | None = None, what: str = "") -> RunResult:
+def run_highs(model: milp.Model, time_limit_s: float, progress: Progress | None = None) -> RunResult:
     """Solve ``model`` with HiGHS (single thread, log off) within ``time_limit_s``; never raises on status."""
     h = milp.new_highs()
     h.setOptionValue("threads", THREADS)
     h.setOptionValue("random_seed", 0)
     h.setOptionValue("mip_rel_gap", MIP_REL_GAP)
     h.setOptionValue("time_limit", float(max(time_limit_s, 0.01)))
-    if cutoff is not None and math.isfinite(cutoff):
-        h.setOptionValue("objective_bound", float(cutoff))
     model.to_highs(h)
     t0 = time.monotonic()
     first: list[float] = []
@@ -101,7 +101,7 @@ def run_highs(model: milp.Model, time_limit_s: float, progress: Progress | None 
         if not first:
             first.append(time.monotonic() - t0)
         if progress is not None:
-            progress.say(f"{what}new incumbent {e.data_out.objective_function_value:.4f}", force=True)
+            progress.say(f"new incumbent {e.data_out.objective_function_value:.4f}", force=True)
 
     def on_tick(e) -> None:  # noqa: ANN001
         if progress is not None:
@@ -110,7 +110,7 @@ def run_highs(model: milp.Model, time_limit_s: float, progress: Progress | None 
             inc_s = f"{inc:.4f}" if math.isfinite(inc) and abs(inc) < 1e30 else "none"
             gap = d.mip_gap
             gap_s = f"{gap:.2%}" if math.isfinite(gap) and abs(gap) < 1e30 else "-"
-            progress.say(f"{what}incumbent {inc_s}, bound {d.mip_dual_bound:.4f}, gap {gap_s}, "
+            progress.say(f"incumbent {inc_s}, bound {d.mip_dual_bound:.4f}, gap {gap_s}, "
                          f"nodes {d.mip_node_count}")
 
     h.cbMipImprovingSolution.subscribe(on_solution)
@@ -213,7 +213,7 @@ def _raise_for(scenario: Scenario, res: RunResult, time_limit_s: float) -> None:
     if res.status == "infeasible":
         raise InfeasibleError(f"{scenario.name}: HiGHS proved the planning problem infeasible "
                               "(no path avoids the boxes within the limits and horizon)")
-    if res.status in ("stopped", "cutoff"):
+    if res.status == "stopped":
         raise NoSolutionError(f"{scenario.name}: no feasible plan found within the time limit of {time_limit_s:g} s")
     if res.status == "error":
         raise MavplanError(f"{scenario.name}: HiGHS failed: {res.highs_status}")
@@ -299,7 +299,7 @@ def _solve_search(scenario: Scenario, steps: tuple[int, ...], intersample: froze
     started = time.monotonic()
     res = branch.search(scenario, steps, remaining, rel_gap=MIP_REL_GAP, segments=intersample, progress=progress,
                         give_up_without_plan_s=FALLBACK_FRACTION * time_limit_s)
-    info.update(n_cols=3 * (4 * n + 2), n_binaries=0, n_rows=3 * (2 * n + 1), nodes=res.nodes,
+    info.update(n_cols=3 * (4 * n + 2), n_binaries=0, n_rows=3 * 2 * n, nodes=res.nodes,
                 method="branch-and-bound on per-axis LPs")
     if res.first_feasible_s is not None and info.get("first_feasible_s") is None:
         info["first_feasible_s"] = started - t0 + res.first_feasible_s
