@@ -163,3 +163,22 @@ def test_eq5_prediction_into_a_box_is_infeasible_before_solving():
     d["obstacles"] = [{"min_m": [12.0, -5.0, 0.0], "max_m": [30.0, 5.0, 20.0]}]  # start is 10 m short of it
     with pytest.raises(InfeasibleError, match=r"predicted initial state \(eq. 5\)"):
         plan(scenario_from_dict(d), time_limit_s=30, quiet=True)
+
+
+def test_fallback_to_highs_milp_reaches_the_same_optimum(monkeypatch):
+    # when the search has no plan by FALLBACK_FRACTION of the time limit, HiGHS's MILP on the tightened model
+    # takes over; it solves the same problem
+    from mavplan import solve
+
+    d = small_scenario(4)
+    d["planner"]["safety_margin_m"] = 6.0  # wide enough at dt = 1 s that no chord cuts a box
+    s = scenario_from_dict(d)
+    st: dict = {}
+    ours = plan(s, time_limit_s=60, quiet=True, stats=st.update)
+    assert st["lazy_rounds"] == 0 and st["method"].startswith("branch-and-bound")
+    monkeypatch.setattr(solve, "FALLBACK_FRACTION", 0.0)
+    st = {}
+    fb = plan(s, time_limit_s=60, quiet=True, stats=st.update)
+    assert st["method"] == "HiGHS MILP (fallback)" and st["lazy_rounds"] == 0
+    assert fb.status == "optimal" and verify.verify(s, fb).ok
+    assert fb.objective == pytest.approx(ours.objective, rel=2e-4, abs=1e-6)
