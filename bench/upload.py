@@ -32,7 +32,7 @@ def _truth_ok(vehicle, mission) -> bool:
     return compare_items(tuple(mission.items), vehicle.stored(), seq0_is_home=True).ok
 
 
-def run_once(kind: str, seed: int) -> dict:
+def run_once(kind: str, seed: int, retries: int = 5) -> dict:
     """One upload + verify of the 200-item mission; ``kind`` picks the vehicle timing and the link."""
     from mavplan.errors import LinkError
     from mavplan.link import Timeouts, connect, upload_mission
@@ -45,9 +45,9 @@ def run_once(kind: str, seed: int) -> dict:
         cfg, loss = FakeVehicleConfig(request_interval_s=0.02), 0.30
         timeouts = Timeouts(default_s=0.1, item_s=0.02, retries=30, attempts=2)
     elif kind == "ardu10":
-        cfg, loss, timeouts = FakeVehicleConfig(), 0.10, Timeouts()
+        cfg, loss, timeouts = FakeVehicleConfig(), 0.10, Timeouts(retries=retries)
     elif kind == "ardu30":
-        cfg, loss, timeouts = FakeVehicleConfig(), 0.30, Timeouts()
+        cfg, loss, timeouts = FakeVehicleConfig(), 0.30, Timeouts(retries=retries)
     else:
         raise ValueError(kind)
     t0 = time.monotonic()
@@ -108,9 +108,9 @@ def clean_times(repeats: int = 7) -> tuple[list[float], list[float]]:
     return fake, sdk
 
 
-def lossy(kind: str, runs: int, workers: int) -> list[dict]:
+def lossy(kind: str, runs: int, workers: int, retries: int = 5) -> list[dict]:
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(run_once, [kind] * runs, range(1, runs + 1)))
+        return list(pool.map(run_once, [kind] * runs, range(1, runs + 1), [retries] * runs))
 
 
 def report(title: str, results: list[dict], goal: str) -> None:
@@ -138,6 +138,8 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=100, help="runs per lossy figure (default 100)")
     ap.add_argument("--runs-ardu30", type=int, default=20, help="runs at 30 %% loss with ArduPilot timing")
     ap.add_argument("--workers", type=int, default=12, help="runs in parallel (mostly waiting on timers)")
+    ap.add_argument("--ardu-retries", type=int, default=5,
+                    help="protocol retries for the ArduPilot-timing figures (default 5, the spec's)")
     ap.add_argument("--only", choices=["clean", "fast30", "ardu10", "ardu30"], default=None)
     args = ap.parse_args()
     print(f"mission: {N_ITEMS} items; loopback UDP 127.0.0.1; fault proxy adds 5 % duplicates and 5 % reordering")
@@ -157,14 +159,16 @@ def main() -> None:
         print(f"    (wall {time.monotonic() - t0:.0f} s with {args.workers} in parallel)")
     if args.only in (None, "ardu10"):
         t0 = time.monotonic()
-        res = lossy("ardu10", args.runs, max(args.workers, 16))
-        report(f"10 % loss each way, ArduPilot timing (1 s re-request, 8 s cancel), {args.runs} seeds", res,
+        res = lossy("ardu10", args.runs, max(args.workers, 16), args.ardu_retries)
+        report(f"10 % loss each way, ArduPilot timing (1 s re-request, 8 s cancel), {args.ardu_retries} retries, "
+               f"{args.runs} seeds", res,
                "goal >= 99/100 verified")
         print(f"    (wall {time.monotonic() - t0:.0f} s)")
     if args.only in (None, "ardu30"):
         t0 = time.monotonic()
-        res = lossy("ardu30", args.runs_ardu30, max(args.workers, args.runs_ardu30))
-        report(f"30 % loss each way, ArduPilot timing, {args.runs_ardu30} seeds", res, "goal 0 false successes")
+        res = lossy("ardu30", args.runs_ardu30, max(args.workers, args.runs_ardu30), args.ardu_retries)
+        report(f"30 % loss each way, ArduPilot timing, {args.ardu_retries} retries, {args.runs_ardu30} seeds", res,
+               "goal 0 false successes")
         mixed = sum(r["mismatch_exit"] for r in res)
         print(f"    of the failures, {mixed} reported a mixed/different mission on board (exit 7)")
         print(f"    (wall {time.monotonic() - t0:.0f} s)")
