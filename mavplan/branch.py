@@ -71,6 +71,16 @@ class SearchResult:
         return max(0.0, (self.objective - self.lower_bound) / self.objective)
 
 
+def _root_bound(p0: np.ndarray, v0: np.ndarray, goal: np.ndarray, K: int, dt: float) -> float:
+    """A lower bound of Σ|a| for arriving at step K, in closed form.
+
+    p_K = p_0 + K·dt·v_0 + dt²·Σ_j (K − j − ½)·a_j, and every weight K − j − ½ is at most K − ½, so each axis
+    needs Σ_j |a_j| ≥ |g − p_0 − K·dt·v_0| / (dt²·(K − ½)).
+    """
+    miss = np.abs(goal - p0 - K * dt * v0)
+    return float(np.sum(miss) / (dt * dt * (K - 0.5)))
+
+
 def _violation(scenario: Scenario, pos: np.ndarray, segments: frozenset[tuple[int, int]]
                ) -> tuple[str, int, int] | None:
     """The worst offence of positions (N+1, 3): ("step", k, b) inside an inflated box, or ("seg", k, b)."""
@@ -140,19 +150,22 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         counter += 1
         return _Node(lb, -counter, K, lo, hi, costs, xs, bases)  # ties: newest (deepest) first
 
+    # One root per arrival step, evaluated lazily: first with the closed-form bound of ``_root_bound``, and
+    # with its three LPs only when the search reaches it, so steps whose bound exceeds the incumbent cost nothing.
+    p0, v0 = milp.initial_state(scenario)
+    dt = scenario.planner.dt_s
     for K in steps:
-        if time.monotonic() > deadline:
-            unknown = True  # not every arrival step was looked at: nothing is proved
-            break
-        lo, hi = base.pos_lo_m.copy(), base.pos_hi_m.copy()
-        if np.any(goal < lo[K] - 1e-9) or np.any(goal > hi[K] + 1e-9):
+        if np.any(goal < base.pos_lo_m[K] - 1e-9) or np.any(goal > base.pos_hi_m[K] + 1e-9):
             continue
+        counter += 1
+        heapq.heappush(heap, _Node(_root_bound(p0, v0, goal, K, dt), -counter, K, None, None, [], None, []))
+
+    def evaluate_root(K: int) -> _Node | None:
+        lo, hi = base.pos_lo_m.copy(), base.pos_hi_m.copy()
         lo[K], hi[K] = goal, goal
         if milp.force_faces(scenario, lo, hi) is None:
-            continue
-        node = evaluate(K, lo, hi, [0.0] * 3, [None] * 3, [None] * 3, (0, 1, 2))
-        if node is not None:
-            heapq.heappush(heap, node)
+            return None
+        return evaluate(K, lo, hi, [0.0] * 3, [None] * 3, [None] * 3, (0, 1, 2))
 
     def expand(node: _Node) -> list[_Node] | None:
         """The children of ``node``, or None when its relaxation is a plan (then the incumbent is updated)."""
@@ -208,6 +221,11 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         if prunable(node):
             heap.clear()
             break
+        if node.xs is None:  # a root not yet evaluated
+            root = evaluate_root(node.K)
+            if root is not None:
+                heapq.heappush(heap, root)
+            continue
         # Without a plan yet, dive now and then: follow the best child down (its siblings stay open), which
         # finds a first plan early; it changes the order of the search only, not what it proves.
         dive = DIVE_DEPTH if best_acc is None and since_dive >= DIVE_EVERY else 0

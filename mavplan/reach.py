@@ -60,8 +60,8 @@ class AxisLP:
     def relax(self, lo: np.ndarray, hi: np.ndarray, basis=None):  # noqa: ANN001, ANN201
         """Least cost of this axis within position bounds lo, hi (N+1,): (cost, solution x (4N+2,), basis).
 
-        Returns None when proved infeasible (twice: the second time from scratch, so a numerical slip never
-        prunes a node); (0, None, None) when HiGHS could not decide.  ``basis`` (a ``highspy.HighsBasis``, the
+        Returns None when HiGHS proves it infeasible; (0, None, None) when HiGHS could not decide, even from
+        scratch.  ``basis`` (a ``highspy.HighsBasis``, the
         parent node's) is a warm start; the returned basis warm-starts the children.
         """
         import highspy
@@ -78,7 +78,7 @@ class AxisLP:
             if st == highspy.HighsModelStatus.kOptimal:
                 x = np.asarray(self.h.getSolution().col_value, float)
                 return float(self.h.getInfo().objective_function_value), x, self.h.getBasis()
-            self.h.clearSolver()  # numerical trouble or a doubtful infeasibility: retry from scratch
-        if st == highspy.HighsModelStatus.kInfeasible:
-            return None
+            if st == highspy.HighsModelStatus.kInfeasible:  # the simplex proves it with a dual ray
+                return None
+            self.h.clearSolver()  # numerical trouble: retry from scratch
         return 0.0, None, None
