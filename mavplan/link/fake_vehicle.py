@@ -29,7 +29,7 @@ from mavplan.items import (CMD_NAV_WAYPOINT, FRAME_CANONICAL, FRAME_GLOBAL, MISS
                            MISSION_TYPE_MISSION, Mission, MissionItem)
 from mavplan.link.connection import MavConnection
 from mavplan.link.mission_protocol import item_from_message
-from mavplan.link.transport import TcpServerTransport, Transport, UdpListenTransport
+from mavplan.link.transport import Transport, open_transport
 
 ACCEPTED, ERROR, NO_SPACE, INVALID_SEQUENCE, DENIED, CANCELLED = 0, 1, 4, 13, 14, 15
 
@@ -144,15 +144,17 @@ class FakeVehicle:
     @classmethod
     def udp(cls, config: FakeVehicleConfig = FakeVehicleConfig(), mission: tuple[MissionItem, ...] = ()
             ) -> "FakeVehicle":
-        """A fake listening on a free UDP port of 127.0.0.1; connect with ``self.url`` (udpout:...)."""
-        tr = UdpListenTransport("127.0.0.1", 0)
+        """A fake listening on a free UDP port of 127.0.0.1 (pymavlink's ``udpin:``); connect with
+        ``self.url`` (udpout:...)."""
+        tr = open_transport("udpin:127.0.0.1:0")
         return cls(tr, config, mission, url=f"udpout:127.0.0.1:{tr.port}")
 
     @classmethod
     def tcp(cls, config: FakeVehicleConfig = FakeVehicleConfig(), mission: tuple[MissionItem, ...] = ()
             ) -> "FakeVehicle":
-        """A fake TCP server on a free port of 127.0.0.1 (like SITL's 5760); ``self.url`` is tcp:..."""
-        tr = TcpServerTransport("127.0.0.1", 0)
+        """A fake TCP server on a free port of 127.0.0.1 (pymavlink's ``tcpin:``, like SITL's 5760);
+        ``self.url`` is tcp:..."""
+        tr = open_transport("tcpin:127.0.0.1:0")
         return cls(tr, config, mission, url=f"tcp:127.0.0.1:{tr.port}")
 
     def start(self) -> "FakeVehicle":

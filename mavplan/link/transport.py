@@ -6,19 +6,30 @@ A ``Transport`` moves raw bytes and knows nothing of MAVLink::
     read(timeout_s: float) -> bytes   whatever arrived within timeout_s, b"" if nothing
     close() -> None
 
-Connection strings are those pymavlink and MAVProxy take (see ``parse_url``):
+Real links are pymavlink's own connections: ``open_transport`` checks the string (``parse_url``: a bad
+one is an InputError naming it), opens it with ``mavutil.mavlink_connection`` and wraps the resulting
+mavfile in ``MavutilTransport``, which only moves bytes (mavplan's ``connection`` module packs, parses
+and signs them).  What each string opens, and what pymavlink does with it:
 
 =====================  ===================================================================
-``udp:HOST:PORT``      listen on HOST:PORT (where autopilots and SITL send, e.g. 14550) and
-                       answer the address the vehicle last sent from (``udpin:`` is the same)
-``udpout:HOST:PORT``   send to HOST:PORT, listen on an ephemeral port for the answers
-``tcp:HOST:PORT``      connect to a TCP server (SITL's 5760); ``tcpin:HOST:PORT`` listens
-``/dev/ttyUSB0:57600`` a serial device with its baud (or ``serial:/dev/ttyUSB0:57600``; the
-                       baud may instead come from ``--baud``)
+``udp:HOST:PORT``      listen on HOST:PORT (where autopilots and SITL send, e.g. 14550);
+                       ``udpin:`` is the same.  pymavlink answers every address it has heard
+                       from in the last ``UDP_PEER_TIMEOUT_S`` seconds (always at least the
+                       latest one); nothing is sent before a vehicle has been heard
+``udpout:HOST:PORT``   send to HOST:PORT, receive the answers on an ephemeral port
+``tcp:HOST:PORT``      connect to a TCP server (SITL's 5760): one attempt, bounded by
+                       ``connect_timeout_s``; ``tcpin:HOST:PORT`` accepts one client
+``/dev/ttyUSB0:57600`` a serial device with its baud, through pyserial (or
+                       ``serial:/dev/ttyUSB0:57600``; the baud may instead come from ``--baud``)
 =====================  ===================================================================
 
-``memory_pair()`` gives two connected in-memory transports for tests (like httpx's MockTransport).
-Everything here is the standard library: sockets, ``select`` and ``termios`` (no pyserial).
+Opening never hangs (it runs with a deadline) and an OS refusal is a one-line LinkError; a TCP peer
+closing the connection is a LinkError on the next read or write.  pymavlink sets the environment
+variables MAVLINK20 and MAVLINK_DIALECT when it is first imported; ``_mavutil`` sets them to MAVLink 2
+``common`` (what ``connection`` packs with) just for that import and puts the caller's values back.
+
+``memory_pair()`` gives two connected in-memory transports for tests (like httpx's MockTransport), and
+``FdTransport`` wraps an open byte-stream descriptor (the master side of a pty in the serial test).
 """
 
 from __future__ import annotations
@@ -27,13 +38,14 @@ import os
 import queue
 import select
 import socket
-import time
+import threading
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 from mavplan.errors import InputError, LinkError
 
-_UDP_MAX = 65535
+UDP_PEER_TIMEOUT_S = 5.0   # pymavlink's udp_timeout for udpin: peers silent this long are no longer answered
+_READ_MAX = 65535
 
 
 class Transport(Protocol):
@@ -97,21 +109,174 @@ def parse_url(url: str, baud: int | None = None) -> Endpoint:
     return Endpoint("serial", device=device, baud=baud_val)
 
 
-def open_transport(url: str, baud: int | None = None, connect_timeout_s: float = 5.0) -> Transport:
-    """Open the transport a connection string names (LinkError if the OS refuses)."""
+
+def _mavutil() -> Any:
+    """pymavlink's ``mavutil``, imported with MAVLink 2 and the ``common`` dialect chosen on purpose.
+
+    mavutil reads MAVLINK20/MAVLINK_DIALECT when first imported (and would default to the large ``all``
+    dialect); they are set for that import only and the caller's environment is restored afterwards, so
+    child processes (SITL, MAVProxy) do not inherit them.  Only the mavfile's socket/serial handling is used:
+    packing, parsing and signing stay in ``mavplan.link.connection``.
+    """
+    import sys
+
+    if "pymavlink.mavutil" not in sys.modules:
+        saved = {k: os.environ.get(k) for k in ("MAVLINK20", "MAVLINK_DIALECT")}
+        os.environ["MAVLINK20"], os.environ["MAVLINK_DIALECT"] = "1", "common"
+        try:
+            from pymavlink import mavutil  # noqa: F401
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+    from pymavlink import mavutil
+
+    return mavutil
+
+
+def _os_reason(exc: BaseException) -> str:
+    """The OS's own words for an error (pyserial wraps them in a longer message)."""
+    errno_ = getattr(exc, "errno", None)
+    if isinstance(errno_, int) and errno_ > 0:
+        return os.strerror(errno_)
+    return str(getattr(exc, "strerror", None) or exc)
+
+
+def open_transport(url: str, baud: int | None = None, connect_timeout_s: float = 5.0) -> "MavutilTransport":
+    """Open the link a connection string names with ``mavutil.mavlink_connection``.
+
+    InputError for a string that is not a connection; LinkError, naming the string, if the OS refuses or
+    nothing answers within ``connect_timeout_s`` seconds.
+    """
     ep = parse_url(url, baud)
-    try:
-        if ep.kind == "udpin":
-            return UdpListenTransport(ep.host, ep.port)
-        if ep.kind == "udpout":
-            return UdpOutTransport(ep.host, ep.port)
-        if ep.kind == "tcp":
-            return TcpClientTransport(ep.host, ep.port, connect_timeout_s)
-        if ep.kind == "tcpin":
-            return TcpServerTransport(ep.host, ep.port)
-        return SerialTransport(ep.device, ep.baud)
-    except OSError as exc:
-        raise LinkError(f"cannot open {ep}: {exc.strerror or exc}") from None
+    if ep.kind == "serial":
+        if ":" in ep.device:
+            raise InputError(f"connection {url!r}: serial device {ep.device!r} contains ':' (baud must be digits)")
+        if os.path.isfile(ep.device):  # mavutil would replay a regular file as a log
+            raise InputError(f"connection {url!r}: {ep.device} is a regular file, not a serial device")
+        if ep.baud <= 0:
+            raise InputError(f"connection {url!r}: baud {ep.baud} must be > 0")
+    if not connect_timeout_s > 0:
+        raise InputError(f"connect timeout must be > 0 s, got {connect_timeout_s}")
+    return MavutilTransport(ep, connect_timeout_s)
+
+
+class MavutilTransport:
+    """A pymavlink mavfile (udpin, udpout, tcp, tcpin or serial) seen as a byte ``Transport``.
+
+    ``write`` hands bytes to the mavfile's ``write``; ``read`` waits on the mavfile's file descriptor and
+    drains its ``recv``.  ``mavfile`` is the pymavlink object; ``port`` is the bound port of a listening
+    kind (udpin, tcpin), e.g. after asking for port 0.
+    """
+
+    def __init__(self, endpoint: Endpoint, connect_timeout_s: float = 5.0) -> None:
+        self.endpoint = endpoint
+        self.description = str(endpoint)
+        self._stream = endpoint.kind in ("tcp", "tcpin", "serial")
+        self.mavfile = self._open(connect_timeout_s)
+        if endpoint.kind == "tcp":
+            # mavtcp's own EOF/reset handlers print and (without autoreconnect) carry on reading nothing;
+            # mavplan cannot continue a transfer on a dead link, so they raise instead.
+            self.mavfile.handle_eof = self._peer_closed
+            self.mavfile.handle_disconnect = self._peer_closed
+
+    def _device(self) -> tuple[str, dict[str, Any]]:
+        ep = self.endpoint
+        if ep.kind == "serial":
+            return ep.device, {"baud": ep.baud}
+        extra: dict[str, Any] = {"udp_timeout": UDP_PEER_TIMEOUT_S} if ep.kind == "udpin" else {}
+        return f"{ep.kind}:{ep.host}:{ep.port}", extra
+
+    def _open(self, timeout_s: float) -> Any:
+        """``mavlink_connection`` in a helper thread, so a blocking connect or open cannot hang the caller."""
+        mavutil = _mavutil()
+        device, extra = self._device()
+        if self.endpoint.kind == "udpout":
+            try:  # mavutil would resolve the name on every send and drop the error silently
+                socket.getaddrinfo(self.endpoint.host, self.endpoint.port, socket.AF_INET, socket.SOCK_DGRAM)
+            except OSError as exc:
+                raise LinkError(f"cannot open {self.description}: unknown host {self.endpoint.host!r} "
+                                f"({_os_reason(exc)})") from None
+        box: dict[str, Any] = {}
+        lock = threading.Lock()
+        done = threading.Event()
+
+        def run() -> None:
+            try:
+                mf = mavutil.mavlink_connection(device, source_system=255, source_component=190,
+                                                retries=0, autoreconnect=False, **extra)
+            except BaseException as exc:  # reported to the caller below
+                box["error"] = exc
+            else:
+                with lock:
+                    if box.get("abandoned"):
+                        mf.close()
+                    else:
+                        box["mavfile"] = mf
+            done.set()
+
+        threading.Thread(target=run, name=f"open {self.description}", daemon=True).start()
+        if not done.wait(timeout_s):
+            with lock:
+                box["abandoned"] = True
+                if "mavfile" not in box:
+                    raise LinkError(f"cannot open {self.description}: no answer within {timeout_s:g} s")
+        exc = box.get("error")
+        if exc is None:
+            return box["mavfile"]
+        if isinstance(exc, ImportError):
+            raise LinkError(f"cannot open {self.description}: serial links need pyserial "
+                            f"(pip install pyserial): {exc}") from None
+        if isinstance(exc, OSError):  # socket errors, pyserial's SerialException
+            raise LinkError(f"cannot open {self.description}: {_os_reason(exc)}") from None
+        if isinstance(exc, ValueError):
+            raise InputError(f"connection {self.description}: {exc}") from None
+        raise LinkError(f"cannot open {self.description}: {exc}") from None
+
+    @property
+    def port(self) -> int:
+        sock = getattr(self.mavfile, "listen", None) or self.mavfile.port  # tcpin listens, udpin binds
+        return int(sock.getsockname()[1])
+
+    def _peer_closed(self) -> None:
+        raise LinkError(f"{self.description}: the connection was closed by the other end")
+
+    def write(self, data: bytes) -> None:
+        try:
+            result = self.mavfile.write(bytes(data))
+        except OSError as exc:
+            raise LinkError(f"{self.description}: write failed: {_os_reason(exc)}") from None
+        if result == -1:  # mavserial's way of saying the device is gone
+            raise LinkError(f"{self.description}: write failed: the device is gone")
+
+    def read(self, timeout_s: float) -> bytes:
+        fd = self.mavfile.fd
+        if fd is None or not _wait_readable(fd, timeout_s):
+            return b""
+        out = bytearray()
+        while True:  # drain: one datagram per recv on UDP, up to _READ_MAX bytes on a stream
+            try:
+                data = self.mavfile.recv(_READ_MAX)
+            except LinkError:
+                raise
+            except OSError as exc:
+                raise LinkError(f"{self.description}: read failed: {_os_reason(exc)}") from None
+            if not data:  # mavutil returns "" or b"" when nothing is waiting
+                break
+            out += data if isinstance(data, bytes) else bytes(data, "latin-1")
+            if self._stream and len(data) < _READ_MAX:
+                break
+        if not out and self.endpoint.kind == "tcpin" and self.mavfile.fd == fd and fd != self.mavfile.listen.fileno():
+            self._peer_closed()  # readable, yet nothing to read: the client left (mavtcpin does not notice)
+        return bytes(out)
+
+    def close(self) -> None:
+        try:
+            self.mavfile.close()
+        except (OSError, AttributeError):  # already closed (mavtcp drops its socket after an error)
+            pass
 
 
 def _wait_readable(fd: int, timeout_s: float) -> bool:
@@ -122,241 +287,36 @@ def _wait_readable(fd: int, timeout_s: float) -> bool:
     return bool(r)
 
 
-class UdpListenTransport:
-    """``udp:HOST:PORT``: bind there and answer whoever sent last (a vehicle or SITL sending to us)."""
-
-    def __init__(self, host: str, port: int) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self.sock.bind((host, port))
-        self.sock.setblocking(False)
-        self.peer: tuple[str, int] | None = None
-        self.description = f"udp:{host}:{self.sock.getsockname()[1]}"
-
-    @property
-    def port(self) -> int:
-        return int(self.sock.getsockname()[1])
-
-    def write(self, data: bytes) -> None:
-        if self.peer is not None:  # nobody to answer yet: like pymavlink, the bytes go nowhere
-            try:
-                self.sock.sendto(data, self.peer)
-            except OSError:
-                pass
-
-    def read(self, timeout_s: float) -> bytes:
-        if not _wait_readable(self.sock.fileno(), timeout_s):
-            return b""
-        out = bytearray()
-        while True:
-            try:
-                data, addr = self.sock.recvfrom(_UDP_MAX)
-            except (BlockingIOError, ConnectionRefusedError):
-                break
-            except OSError:
-                break
-            self.peer = addr
-            out += data
-        return bytes(out)
-
-    def close(self) -> None:
-        self.sock.close()
-
-
-class UdpOutTransport:
-    """``udpout:HOST:PORT``: send to a fixed address, receive the answers on an ephemeral port."""
-
-    def __init__(self, host: str, port: int) -> None:
-        self.addr = (socket.gethostbyname(host), port)
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("0.0.0.0" if self.addr[0] != "127.0.0.1" else "127.0.0.1", 0))
-        self.sock.setblocking(False)
-        self.description = f"udpout:{host}:{port}"
-
-    def write(self, data: bytes) -> None:
-        try:
-            self.sock.sendto(data, self.addr)
-        except OSError:  # e.g. ECONNREFUSED from an earlier ICMP: the vehicle is not there (yet)
-            pass
-
-    def read(self, timeout_s: float) -> bytes:
-        if not _wait_readable(self.sock.fileno(), timeout_s):
-            return b""
-        out = bytearray()
-        while True:
-            try:
-                data, _addr = self.sock.recvfrom(_UDP_MAX)
-            except (BlockingIOError, ConnectionRefusedError):
-                break
-            except OSError:
-                break
-            out += data
-        return bytes(out)
-
-    def close(self) -> None:
-        self.sock.close()
-
-
-class _StreamTransport:
-    """Shared by TCP and serial: a non-blocking file descriptor carrying a byte stream."""
-
-    description = ""
-
-    def _fd(self) -> int | None:
-        raise NotImplementedError
-
-    def _recv(self, fd: int) -> bytes:
-        return os.read(fd, _UDP_MAX)
-
-    def _send(self, fd: int, data: bytes) -> int:
-        return os.write(fd, data)
-
-    def read(self, timeout_s: float) -> bytes:
-        fd = self._fd()
-        if fd is None:
-            time.sleep(max(0.0, min(timeout_s, 0.01)))
-            return b""
-        if not _wait_readable(fd, timeout_s):
-            return b""
-        try:
-            data = self._recv(fd)
-        except BlockingIOError:
-            return b""
-        except OSError as exc:
-            raise LinkError(f"{self.description}: read failed: {exc.strerror or exc}") from None
-        if not data:
-            self._eof()
-        return data
-
-    def _eof(self) -> None:
-        raise LinkError(f"{self.description}: the connection was closed by the other end")
-
-    def write(self, data: bytes) -> None:
-        fd = self._fd()
-        if fd is None:
-            return
-        view = memoryview(data)
-        deadline = time.monotonic() + 1.0
-        while view:
-            try:
-                n = self._send(fd, bytes(view))
-                view = view[n:]
-            except BlockingIOError:
-                if time.monotonic() > deadline:
-                    return  # a stuck link loses bytes, like a radio would; the protocol retries
-                select.select([], [fd], [], 0.05)
-            except OSError as exc:
-                raise LinkError(f"{self.description}: write failed: {exc.strerror or exc}") from None
-
-
-class TcpClientTransport(_StreamTransport):
-    """``tcp:HOST:PORT``: a TCP client (ArduPilot SITL serves MAVLink on tcp:127.0.0.1:5760)."""
-
-    def __init__(self, host: str, port: int, connect_timeout_s: float = 5.0) -> None:
-        self.description = f"tcp:{host}:{port}"
-        self.sock = socket.create_connection((host, port), timeout=connect_timeout_s)
-        self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        self.sock.setblocking(False)
-
-    def _fd(self) -> int | None:
-        return self.sock.fileno()
-
-    def _recv(self, fd: int) -> bytes:
-        return self.sock.recv(_UDP_MAX)
-
-    def _send(self, fd: int, data: bytes) -> int:
-        return self.sock.send(data)
-
-    def close(self) -> None:
-        self.sock.close()
-
-
-class TcpServerTransport(_StreamTransport):
-    """``tcpin:HOST:PORT``: accept one TCP client at a time (the fake vehicle's side of ``tcp:``)."""
-
-    def __init__(self, host: str, port: int) -> None:
-        self.listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        self.listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self.listener.bind((host, port))
-        self.listener.listen(1)
-        self.listener.setblocking(False)
-        self.conn: socket.socket | None = None
-        self.description = f"tcpin:{host}:{self.port}"
-
-    @property
-    def port(self) -> int:
-        return int(self.listener.getsockname()[1])
-
-    def _fd(self) -> int | None:
-        if self.conn is None:
-            try:
-                self.conn, _ = self.listener.accept()
-                self.conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-                self.conn.setblocking(False)
-            except (BlockingIOError, OSError):
-                return None
-        return self.conn.fileno()
-
-    def _recv(self, fd: int) -> bytes:
-        assert self.conn is not None
-        return self.conn.recv(_UDP_MAX)
-
-    def _send(self, fd: int, data: bytes) -> int:
-        assert self.conn is not None
-        return self.conn.send(data)
-
-    def _eof(self) -> None:  # the client left: wait for the next one
-        if self.conn is not None:
-            self.conn.close()
-        self.conn = None
-
-    def close(self) -> None:
-        if self.conn is not None:
-            self.conn.close()
-        self.listener.close()
-
-
-class SerialTransport(_StreamTransport):
-    """A serial device (``/dev/ttyUSB0:57600``) in raw 8N1 mode at the given baud, via termios."""
-
-    def __init__(self, device: str, baud: int) -> None:
-        import termios
-        import tty
-
-        self.description = f"{device}:{baud}"
-        speed = getattr(termios, f"B{baud}", None)
-        if speed is None:
-            raise InputError(f"connection {device}:{baud}: {baud} is not a baud rate this system supports")
-        self.fd = os.open(device, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
-        try:
-            tty.setraw(self.fd)
-            attrs = termios.tcgetattr(self.fd)
-            attrs[4] = attrs[5] = speed  # ispeed, ospeed
-            attrs[2] = (attrs[2] | termios.CLOCAL | termios.CREAD) & ~termios.CRTSCTS
-            termios.tcsetattr(self.fd, termios.TCSANOW, attrs)
-        except termios.error as exc:
-            os.close(self.fd)
-            raise LinkError(f"cannot configure serial device {device}: {exc}") from None
-
-    def _fd(self) -> int | None:
-        return self.fd
-
-    def close(self) -> None:
-        try:
-            os.close(self.fd)
-        except OSError:
-            pass
-
-
-class FdTransport(_StreamTransport):
+class FdTransport:
     """An already open byte-stream file descriptor (e.g. the master side of a pty in tests)."""
 
     def __init__(self, fd: int, description: str = "fd") -> None:
         self.fd, self.description = fd, description
         os.set_blocking(fd, False)
 
-    def _fd(self) -> int | None:
-        return self.fd
+    def write(self, data: bytes) -> None:
+        view = memoryview(bytes(data))
+        while view:
+            try:
+                view = view[os.write(self.fd, view):]
+            except BlockingIOError:
+                if not select.select([], [self.fd], [], 1.0)[1]:
+                    return  # a stuck link loses bytes, like a radio would; the protocol retries
+            except OSError as exc:
+                raise LinkError(f"{self.description}: write failed: {exc.strerror or exc}") from None
+
+    def read(self, timeout_s: float) -> bytes:
+        if not _wait_readable(self.fd, timeout_s):
+            return b""
+        try:
+            data = os.read(self.fd, _READ_MAX)
+        except BlockingIOError:
+            return b""
+        except OSError as exc:
+            raise LinkError(f"{self.description}: read failed: {exc.strerror or exc}") from None
+        if not data:
+            raise LinkError(f"{self.description}: the other end closed")
+        return data
 
     def close(self) -> None:
         try:
@@ -405,6 +365,5 @@ def free_port(kind: int = socket.SOCK_DGRAM) -> int:
         return int(s.getsockname()[1])
 
 
-__all__ = ["Transport", "Endpoint", "parse_url", "open_transport", "UdpListenTransport", "UdpOutTransport",
-           "TcpClientTransport", "TcpServerTransport", "SerialTransport", "FdTransport", "MemoryTransport", "memory_pair",
-           "free_port"]
+__all__ = ["Transport", "Endpoint", "parse_url", "open_transport", "MavutilTransport", "FdTransport",
+           "MemoryTransport", "memory_pair", "free_port", "UDP_PEER_TIMEOUT_S"]
