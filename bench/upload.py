@@ -1,11 +1,11 @@
-"""Upload benchmark: a 200-item mission over loopback UDP, clean and through the seeded fault proxy.
+"""Upload benchmark: a 200-item mission over loopback UDP (and TCP), clean and through the seeded fault proxy.
 
     /tmp/venv/bin/python bench/upload.py                 # all figures (several minutes, runs in parallel)
     /tmp/venv/bin/python bench/upload.py --runs 10       # fewer lossy runs
 
 Prints:
 1. clean loopback upload + read-back verify time (median of 7; goal <= 1 s), against the fake ArduPilot
-   and against MAVSDK's MissionRawServer;
+   (over UDP and over TCP, both ends pymavlink mavutil links) and against MAVSDK's MissionRawServer;
 2. 100 seeded runs at 30 % loss each way (+5 % duplicates, +5 % reordering) against a fast re-requesting
    vehicle: verified runs (goal 100/100), corrupted runs (reported verified but the vehicle holds something
    else; goal 0), median time;
@@ -69,29 +69,37 @@ def run_once(kind: str, seed: int, retries: int = 5) -> dict:
             "mismatch_exit": bool(err and err.startswith("MissionMismatchError"))}
 
 
-def clean_times(repeats: int = 7) -> tuple[list[float], list[float]]:
-    """Upload + verify durations on a clean loopback link: (fake ArduPilot, MAVSDK)."""
+def _fake_times(vehicle_factory, mission, repeats: int) -> list[float]:
+    from mavplan.link import Timeouts, connect, upload_mission
+
+    times: list[float] = []
+    with vehicle_factory() as v:
+        link = connect(v.url, heartbeat_timeout_s=5)
+        for _ in range(repeats):
+            t0 = time.monotonic()
+            upload_mission(link, mission, Timeouts())
+            times.append(time.monotonic() - t0)
+        link.close()
+        assert _truth_ok(v, mission)
+    return times
+
+
+def clean_times(repeats: int = 7) -> tuple[list[float], list[float], list[float]]:
+    """Upload + verify durations on a clean loopback link: (fake ArduPilot over UDP, over TCP, MAVSDK)."""
     from mavplan.link import Timeouts, connect, upload_mission
     from mavplan.link.fake_vehicle import FakeVehicle, sample_mission
     from mavplan.link.transport import free_port
 
     mission = sample_mission(N_ITEMS)
-    fake: list[float] = []
-    with FakeVehicle.udp() as v:
-        link = connect(v.url, heartbeat_timeout_s=5)
-        for _ in range(repeats):
-            t0 = time.monotonic()
-            upload_mission(link, mission, Timeouts())
-            fake.append(time.monotonic() - t0)
-        link.close()
-        assert _truth_ok(v, mission)
+    fake = _fake_times(FakeVehicle.udp, mission, repeats)
+    fake_tcp = _fake_times(FakeVehicle.tcp, mission, repeats)
     sdk: list[float] = []
     try:
         import mavsdk
         from mavsdk import ComponentType, Configuration, Mavsdk
         from mavsdk.plugins.mission_raw_server import MissionRawServer
     except ImportError:
-        return fake, sdk
+        return fake, fake_tcp, sdk
     mavsdk.log_subscribe(lambda *a: True)
     port = free_port()
     m = Mavsdk(Configuration.create_with_component_type(ComponentType.AUTOPILOT))
@@ -105,7 +113,7 @@ def clean_times(repeats: int = 7) -> tuple[list[float], list[float]]:
         sdk.append(time.monotonic() - t0)
     link.close()
     m.destroy()
-    return fake, sdk
+    return fake, fake_tcp, sdk
 
 
 def lossy(kind: str, runs: int, workers: int, retries: int = 5) -> list[dict]:
@@ -144,9 +152,11 @@ def main() -> None:
     args = ap.parse_args()
     print(f"mission: {N_ITEMS} items; loopback UDP 127.0.0.1; fault proxy adds 5 % duplicates and 5 % reordering")
     if args.only in (None, "clean"):
-        fake, sdk = clean_times()
-        print(f"clean upload + verify, fake ArduPilot: median {statistics.median(fake):.3f} s "
+        fake, fake_tcp, sdk = clean_times()
+        print(f"clean upload + verify, fake ArduPilot (UDP): median {statistics.median(fake):.3f} s "
               f"(min {min(fake):.3f}, max {max(fake):.3f}, 7 runs)  [goal <= 1 s]")
+        print(f"clean upload + verify, fake ArduPilot (TCP): median {statistics.median(fake_tcp):.3f} s "
+              f"(min {min(fake_tcp):.3f}, max {max(fake_tcp):.3f}, 7 runs)")
         if sdk:
             print(f"clean upload + verify, MAVSDK MissionRawServer: median {statistics.median(sdk):.3f} s "
                   f"(min {min(sdk):.3f}, max {max(sdk):.3f}, 7 runs)")

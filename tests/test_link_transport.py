@@ -35,6 +35,7 @@ def test_parse_url(url, expected):
 @pytest.mark.parametrize("url, what", [
     ("http://x:1", "unknown kind"), ("udp:14550", "missing HOST:PORT"), ("tcp:host:abc", "not a number"),
     ("udpout:127.0.0.1:70000", "out of range"), ("tcp:127.0.0.1:0", "out of range"), ("serial:", "missing"),
+    ("serial:/dev/ttyUSB0:fast", "contains ':'"), ("/dev/ttyUSB0:0", "baud 0 must be > 0"),
 ])
 def test_bad_connection_strings_are_input_errors(url, what):
     with pytest.raises(InputError, match=what):

@@ -48,8 +48,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run_clear)
 
 
-_URL_HELP = ("udp:HOST:PORT (listen, e.g. udp:127.0.0.1:14550), udpout:HOST:PORT, tcp:HOST:PORT "
-             "(SITL: tcp:127.0.0.1:5760) or a serial device /dev/ttyUSB0:57600")
+_URL_HELP = ("a pymavlink connection string: udp:HOST:PORT (listen, e.g. udp:127.0.0.1:14550), udpout:HOST:PORT, "
+             "tcp:HOST:PORT (SITL: tcp:127.0.0.1:5760), tcpin:HOST:PORT or a serial device /dev/ttyUSB0:57600")
 
 
 def add_upload_arguments(p: argparse.ArgumentParser) -> None:

@@ -8,7 +8,8 @@ Public API::
     clear_mission(link, Timeouts(), fence=)
     load_signing_key(value) -> bytes
 
-Layers, bottom up: ``transport`` (bytes: UDP, TCP, serial, in-memory), ``connection`` (MAVLink 2 packing,
+Layers, bottom up: ``transport`` (bytes: pymavlink's ``mavutil`` connections for UDP, TCP and serial,
+and an in-memory pair for tests), ``connection`` (MAVLink 2 packing,
 signing, heartbeat and target selection), ``mission_protocol`` (one mission type up/down/clear),
 ``verify`` (item-by-item comparison), ``params`` (PARAM_SET + read-back), ``upload`` (a whole Mission,
 verified).  ``fake_vehicle`` and ``fault_proxy`` are the test bench.

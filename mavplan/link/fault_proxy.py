@@ -6,6 +6,9 @@ Each direction has its own ``random.Random`` seeded from ``seed``, so a run's fa
 on the seed and the order of the packets.  A reordered datagram is held back and released after the next
 one in the same direction (or after ``hold_s`` if none follows).  MAVLink over UDP sends one packet per
 datagram, so a dropped datagram is a lost message.
+
+It uses plain UDP sockets, not pymavlink's connections, because it must see and act on each raw datagram
+in both directions (drop, duplicate, hold back); it never parses MAVLink.
 """
 
 from __future__ import annotations

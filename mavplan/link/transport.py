@@ -106,6 +106,10 @@ def parse_url(url: str, baud: int | None = None) -> Endpoint:
         device, baud_val = text, (baud or 57600)
     if not device:
         raise InputError(f"connection {url!r}: missing serial device; {_HELP}")
+    if ":" in device:  # mavutil would take DEVICE:X for a UDP address
+        raise InputError(f"connection {url!r}: serial device {device!r} contains ':' (the baud must be digits)")
+    if baud_val <= 0:
+        raise InputError(f"connection {url!r}: baud {baud_val} must be > 0")
     return Endpoint("serial", device=device, baud=baud_val)
 
 
@@ -151,13 +155,8 @@ def open_transport(url: str, baud: int | None = None, connect_timeout_s: float =
     nothing answers within ``connect_timeout_s`` seconds.
     """
     ep = parse_url(url, baud)
-    if ep.kind == "serial":
-        if ":" in ep.device:
-            raise InputError(f"connection {url!r}: serial device {ep.device!r} contains ':' (baud must be digits)")
-        if os.path.isfile(ep.device):  # mavutil would replay a regular file as a log
-            raise InputError(f"connection {url!r}: {ep.device} is a regular file, not a serial device")
-        if ep.baud <= 0:
-            raise InputError(f"connection {url!r}: baud {ep.baud} must be > 0")
+    if ep.kind == "serial" and os.path.isfile(ep.device):  # mavutil would replay a regular file as a log
+        raise InputError(f"connection {url!r}: {ep.device} is a regular file, not a serial device")
     if not connect_timeout_s > 0:
         raise InputError(f"connect timeout must be > 0 s, got {connect_timeout_s}")
     return MavutilTransport(ep, connect_timeout_s)
