@@ -81,14 +81,12 @@ def _root_bound(p0: np.ndarray, v0: np.ndarray, goal: np.ndarray, K: int, dt: fl
     return float(np.sum(miss) / (dt * dt * (K - 0.5)))
 
 
-def _violation(scenario: Scenario, pos: np.ndarray, segments: frozenset[tuple[int, int]]
-               ) -> tuple[str, int, int] | None:
+def _violation(scenario: Scenario, boxes_lohi: list[tuple[np.ndarray, np.ndarray]], pos: np.ndarray,
+               segments: frozenset[tuple[int, int]]) -> tuple[str, int, int] | None:
     """The worst offence of positions (N+1, 3): ("step", k, b) inside an inflated box, or ("seg", k, b)."""
     best = None
     best_depth = 0.0
-    for b, box in enumerate(scenario.inflated_obstacles):
-        lo = np.asarray(box.min_m)
-        hi = np.asarray(box.max_m)
+    for b, (lo, hi) in enumerate(boxes_lohi):
         depth = np.min(np.minimum(pos - lo, hi - pos), axis=1)  # (N+1,) > 0 inside
         k = int(np.argmax(depth))
         if depth[k] > TOL_M and depth[k] > best_depth:
@@ -122,6 +120,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
     goal = np.asarray(scenario.goal_pos_m, float)
     axes = [reach.AxisLP(scenario, i, base) for i in range(3)]
     boxes = scenario.inflated_obstacles
+    boxes_lohi = [(np.asarray(bx.min_m, float), np.asarray(bx.max_m, float)) for bx in boxes]
     P = axes[0].P
     n = scenario.planner.n_steps
     ub = math.inf
@@ -171,7 +170,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         """The children of ``node``, or None when its relaxation is a plan (then the incumbent is updated)."""
         nonlocal ub, best_acc, best_K, first
         pos = np.stack([node.xs[i][P:P + n + 1] for i in range(3)], axis=1)
-        bad = _violation(scenario, pos, segments)
+        bad = _violation(scenario, boxes_lohi, pos, segments)
         if bad is None:
             acc = np.stack([node.xs[i][axes[i].AP:axes[i].AP + n] - node.xs[i][axes[i].AM:axes[i].AM + n]
                             for i in range(3)], axis=1)

@@ -313,8 +313,9 @@ def force_faces(scenario: Scenario, lo: np.ndarray, hi: np.ndarray) -> bool | No
     True: some bound changed; False: none did; None: some step cannot avoid some box (or the bounds are empty).
     """
     changed = False
+    boxes = scenario.inflated_obstacles
     for k in range(lo.shape[0]):
-        for box in scenario.inflated_obstacles:
+        for box in boxes:
             faces = open_faces(box, lo[k], hi[k])
             if faces is None:
                 continue
