@@ -21,6 +21,16 @@ def check_writable(path: str | Path, force: bool) -> Path:
     return path
 
 
+def _mode_for(path: Path) -> int:
+    """An existing file keeps its permissions; a new one gets the usual 0666 less the umask."""
+    try:
+        return path.stat().st_mode & 0o7777
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
 def write_atomic(path: str | Path, data: str | bytes, force: bool = False) -> None:
     """Write ``data`` to ``path`` via a temporary file in the same folder and an atomic rename.
 
@@ -34,6 +44,7 @@ def write_atomic(path: str | Path, data: str | bytes, force: bool = False) -> No
             f.write(raw)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, _mode_for(path))
         if not force and path.exists():
             raise InputError(f"{path}: appeared while writing; pass --force to overwrite it")
         os.replace(tmp, path)

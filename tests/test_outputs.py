@@ -35,3 +35,16 @@ def test_failed_write_leaves_no_file_and_no_temp(tmp_path, monkeypatch):
     with pytest.raises(OSError):
         write_atomic(f, "data")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_new_file_gets_umask_permissions_and_existing_keeps_its_own(tmp_path):
+    old = os.umask(0o022)
+    try:
+        f = tmp_path / "new.waypoints"
+        write_atomic(f, "x")
+        assert f.stat().st_mode & 0o777 == 0o644
+        os.chmod(f, 0o600)
+        write_atomic(f, "y", force=True)
+        assert f.stat().st_mode & 0o777 == 0o600
+    finally:
+        os.umask(old)
