@@ -1,7 +1,7 @@
 """Fly a ``Mission`` in JSBSim the way ArduPlane flies it, and return the flown track as a ``FlightLog``.
 
 The aircraft is mavplan's own small electric fixed-wing model ``mpuav`` (3 kg, 2 m span; files in
-``mavplan/aircraft/``, described in ``sim/README.md``).  It starts airborne, trimmed at the scenario's start
+``sim/aircraft/``, described in ``sim/README.md``).  It starts airborne, trimmed at the scenario's start
 position and velocity (``EnvelopeError`` when no trim exists there), and flies the mission *items* with
 an emulation of the ArduPlane loops that decide the flown path, driven by the mission's parameters:
 
@@ -265,8 +265,9 @@ def _start_and_end(scenario: Scenario, navs: list[_Nav]) -> tuple[int, int]:
 
 
 def aircraft_root() -> Path:
-    """The folder holding ``aircraft/mpuav/`` (package data: found in editable and regular installs)."""
-    root = Path(str(resources.files("mavplan")))
+    """The folder holding ``aircraft/mpuav/``: the repository's ``sim/`` in an editable install, the installed
+    ``mavplan/`` in a regular one (``sim/aircraft`` is the package data ``mavplan.aircraft``)."""
+    root = Path(str(resources.files("mavplan.aircraft"))).parent
     if not (root / "aircraft" / AIRCRAFT / f"{AIRCRAFT}.xml").is_file():
         raise InputError(f"the aircraft model {AIRCRAFT}.xml is missing from {root / 'aircraft'}; reinstall mavplan")
     return root
