@@ -279,6 +279,91 @@ def select_waypoints(scenario: Scenario, traj: Trajectory, tolerance_m: float | 
                 continue  # (consecutive points always clear: planned_path made sure)
             allowed[i].append((j, float(np.linalg.norm(path[j] - path[i])), dev))
 
+    index = _fewest_legs(allowed, n)
+    # A waypoint whose turn the aircraft cannot make between its legs makes ArduPlane loop (see
+    # ``unflyable_turns``): drop the too-short legs there and choose again, while a chain remains.
+    for _ in range(n):
+        bad = unflyable_turns(path, t, index)
+        if not bad:
+            break
+        drop = set()
+        for k in bad:
+            lead = _turn_lead_m(path, t, index[k - 1], index[k], index[k + 1])
+            for a, b in ((index[k - 1], index[k]), (index[k], index[k + 1])):
+                if float(np.hypot(*(path[b, :2] - path[a, :2]))) < lead:
+                    drop.add((int(a), int(b)))
+        trial = [[e for e in allowed[i] if (i, e[0]) not in drop] for i in range(n)]
+        try:
+            candidate = _fewest_legs(trial, n)
+        except UnsafePlanError:
+            break  # no chain avoids it: keep the last one (the validator shows what is flown)
+        allowed, index = trial, candidate
+    devs = np.array([next(d for j, _, d in allowed[i] if j == k) for i, k in zip(index[:-1], index[1:])])
+    return Selection(path_m=path, t_s=t, index=index, points_m=path[index], deviation_m=devs)
+
+
+def _steepest_climb_deg(path: np.ndarray, t: np.ndarray, window_s: float = 1.0) -> float:
+    """Steepest climb angle (deg) of the polyline ``path`` (P, 3) over chords spanning ≥ ``window_s`` of ``t`` (P,).
+
+    A window rather than each piece: a corner-detour point splits a step into two short pieces whose
+    slopes say nothing about what the aircraft must climb.
+    """
+    best = 0.0
+    j = 0
+    for i in range(len(path)):
+        j = max(j, i + 1)
+        while j < len(path) - 1 and t[j] - t[i] < window_s - 1e-9:
+            j += 1
+        if j >= len(path):
+            break
+        d = path[j] - path[i]
+        best = max(best, math.degrees(math.atan2(float(d[2]), float(np.hypot(d[0], d[1])))))
+    return best
+
+
+PITCH_HEADROOM_DEG = 7.0
+"""TECS_PITCH_MAX above the steepest planned flight-path angle (``ardupilot_params``)."""
+TURN_BANK_DEG = 45.0
+"""ArduPlane's default ROLL_LIMIT_DEG: the tightest turn the mission may ask for (``unflyable_turns``)."""
+
+
+def _turn_lead_m(path: np.ndarray, t: np.ndarray, a: int, c: int, b: int) -> float:
+    """Distance before waypoint ``c`` where a turn from leg a→c onto c→b must start: R·tan(Δψ/2).
+
+    R = v²/(g·tan TURN_BANK_DEG) at the faster of the two legs' planned horizontal speeds; Δψ is the
+    horizontal heading change at c.  Rows of ``path`` (P, 3), times ``t`` (P,).
+    """
+    u, w = path[c, :2] - path[a, :2], path[b, :2] - path[c, :2]
+    lu, lw = float(np.hypot(*u)), float(np.hypot(*w))
+    if lu < 1e-9 or lw < 1e-9:
+        return 0.0
+    turn = abs(math.atan2(u[0] * w[1] - u[1] * w[0], float(u @ w)))
+    v = max(lu / max(t[c] - t[a], 1e-9), lw / max(t[b] - t[c], 1e-9))
+    radius = v * v / (G_M_S2 * math.tan(math.radians(TURN_BANK_DEG)))
+    return radius * math.tan(min(turn, math.radians(179.0)) / 2.0)
+
+
+def unflyable_turns(path: np.ndarray, t: np.ndarray, index: np.ndarray) -> list[int]:
+    """Positions k (into ``index`` (K,)) of waypoints whose turn does not fit between their legs.
+
+    At the planned speed and a bank of TURN_BANK_DEG the aircraft needs R·tan(Δψ/2) before and after
+    the waypoint to turn onto the next leg; when a leg is shorter the aircraft is already past the
+    *next* waypoint when it completes this one, and ArduPlane's ``Plane::set_next_WP`` then restarts
+    the leg from where the aircraft is ("are we already past the waypoint?") — it turns back and flies
+    a full circle.  (Measured: a corner detour 4 m and 6 m from its neighbours at 16 m/s.)
+    """
+    out = []
+    for k in range(1, len(index) - 1):
+        a, c, b = int(index[k - 1]), int(index[k]), int(index[k + 1])
+        lead = _turn_lead_m(path, t, a, c, b)
+        shortest = min(float(np.hypot(*(path[c, :2] - path[a, :2]))), float(np.hypot(*(path[b, :2] - path[c, :2]))))
+        if lead > shortest:
+            out.append(k)
+    return out
+
+
+def _fewest_legs(allowed: list[list[tuple[int, float, float]]], n: int) -> np.ndarray:
+    """Rows (K,) of the chain 0 → n-1 with the fewest allowed legs, then the longest shortest leg."""
     # Layered DP: layer c holds, per node, the best shortest-leg length over paths of c legs from node 0.
     best = np.full(n, -np.inf)
     best[0] = np.inf
@@ -300,9 +385,7 @@ def select_waypoints(scenario: Scenario, traj: Trajectory, tolerance_m: float | 
     index = [n - 1]
     for par in reversed(parents):
         index.append(int(par[index[-1]]))
-    index = np.array(index[::-1])
-    devs = np.array([next(d for j, _, d in allowed[i] if j == k) for i, k in zip(index[:-1], index[1:])])
-    return Selection(path_m=path, t_s=t, index=index, points_m=path[index], deviation_m=devs)
+    return np.array(index[::-1])
 
 
 def _box_label(scenario: Scenario, index: int) -> str:
@@ -445,6 +528,10 @@ def ardupilot_params(scenario: Scenario, sel: Selection, wp_radius_m: int, loite
     * TECS_SPDWEIGHT 0.5: favour height over airspeed (the boxes' tops make height the critical axis).
     * TECS_CLMB_MAX / TECS_SINK_MAX: at least 1.2 × the steepest planned climb / sink (default 5 m/s),
       so TECS does not clip the planned height profile.  The airframe must be able to do it.
+    * TECS_PITCH_MAX: the steepest planned flight-path angle + PITCH_HEADROOM_DEG (the angle of attack and
+      room to catch up), at least ArduPlane's 15°, at most 45°; PTCH_LIM_MAX_DEG is raised to it when above
+      its default 20° (TECS takes the smaller of the two).  With 15° a 14° planned climb was flown
+      pitch-limited and ran 8 m low into a box; the aircraft itself climbs 14° at 14 m/s on 32 % throttle.
     * WP_LOITER_RAD: the loiter radius (loiter end, and the loiter at home after RTL).
     * RTL_ALTITUDE -1 (RTL end): return at the current height, the leg that was checked against the boxes.
     """
@@ -468,6 +555,11 @@ def ardupilot_params(scenario: Scenario, sel: Selection, wp_radius_m: int, loite
         ("TECS_CLMB_MAX", max(5.0, _round_up(1.2 * climb, 0.5))),
         ("TECS_SINK_MAX", max(5.0, _round_up(1.2 * sink, 0.5))),
     ]
+    gamma_deg = _steepest_climb_deg(path, t)
+    pitch_max = float(min(max(math.ceil(gamma_deg + PITCH_HEADROOM_DEG), 15), 45))
+    params.append(("TECS_PITCH_MAX", pitch_max))
+    if pitch_max > 20.0:
+        params.append(("PTCH_LIM_MAX_DEG", pitch_max))
     if loiter_radius_m is not None:
         params.append(("WP_LOITER_RAD", float(round(abs(loiter_radius_m)))))
     if end == "rtl":
@@ -564,6 +656,11 @@ def plan_mission(scenario: Scenario, traj: Trajectory, options: MissionOptions =
         radii = np.full(len(sel.points_m), int(round(o.acceptance_radius_m)))
     else:
         radii = _fit_radius(legs)
+        # where no chain of legs lets the turn fit (select_waypoints tried), accept the waypoint once the
+        # turn must start, R·tan(Δψ/2) before it: ArduPlane then sequences it before flying past it
+        for k in unflyable_turns(sel.path_m, sel.t_s, sel.index):
+            lead_m = _turn_lead_m(sel.path_m, sel.t_s, sel.index[k - 1], sel.index[k], sel.index[k + 1])
+            radii[k] = max(int(radii[k]), min(int(math.ceil(lead_m)), 50))
     commanded = cruise
     for k, (p, radius) in enumerate(zip(sel.points_m, radii)):
         out.add(mi.CMD_NAV_WAYPOINT, p, param2=float(radius))

@@ -351,3 +351,47 @@ def test_every_leg_of_the_paper_missions_clears_the_real_and_inflated_boxes(pape
         on_legs = np.vstack([a + (b - a) * np.linspace(0, 1, 50)[:, None] for a, b in _legs(pts)])
         assert float(distance_to_polyline(on_legs, dense).max()) <= float(build.selection.deviation_m.max()) + 1e-6
         assert build.min_leg_clearance_m > 0
+
+
+# ------------------------------------------------------------------------------- flyable by ArduPlane
+
+
+def _max_turn_deg(log, window_s: float = 8.0) -> float:
+    """Largest heading change of the flown ground track within any ``window_s``."""
+    psi = np.unwrap(np.arctan2(log.vel_m_s[:, 0], log.vel_m_s[:, 1]))
+    n = int(window_s * 100)
+    return math.degrees(float(np.max(np.abs(psi[n:] - psi[:-n]))))
+
+
+def test_corner_waypoint_too_close_to_turn_at_is_flown_in_order_without_a_loop_and_clear():
+    # tests/data/city-corner.toml: the corner-detour waypoint sits 4 m and 6 m from its neighbours at
+    # 16 m/s; flown with a 2 m acceptance radius the aircraft passed the *next* waypoint's finish line
+    # while completing it, ArduPlane restarted that leg from where it was, and it flew a full circle, then
+    # a 14° climb with TECS_PITCH_MAX 15° ran ~8 m low into obstacles[1].
+    from pathlib import Path
+
+    from mavplan.flight import fly_mission
+    from mavplan.scenario import load_scenario
+    from mavplan.solve import plan
+    from mavplan.validate import validate_flight
+
+    scenario = load_scenario(Path(__file__).parent / "data" / "city-corner.toml")
+    traj = plan(scenario, time_limit_s=60.0, quiet=True)
+    m = build_mission(scenario, traj)
+    log = fly_mission(scenario, m)
+    assert log.end_reason == "goal"
+    assert _max_turn_deg(log) < 180.0  # the plan S-turns gently; a loop turns 360°
+    seqs = [it.seq for it in positional_items(m) if it.command == mi.CMD_NAV_WAYPOINT]
+    flown = list(dict.fromkeys(int(s) for s in log.target_seq))
+    assert flown == [s for s in seqs if s in flown] and seqs[-1] in flown  # in order, to the goal
+    report = validate_flight(scenario, log)
+    assert report.passed, report.failures
+    assert report.min_clearance_m > 0.0
+
+
+def test_tecs_pitch_limit_leaves_room_above_the_steepest_planned_climb():
+    level = dict(build_mission(*_climb(climb_m_s=0.0)).params)
+    assert level["TECS_PITCH_MAX"] == 15.0 and "PTCH_LIM_MAX_DEG" not in level  # ArduPlane's defaults
+    steep = dict(build_mission(*_climb(climb_m_s=4.0)).params)  # 14.9° at 15 m/s
+    assert steep["TECS_PITCH_MAX"] >= math.degrees(math.atan2(4.0, 15.0)) + 5.0
+    assert steep["PTCH_LIM_MAX_DEG"] >= steep["TECS_PITCH_MAX"]  # TECS takes the smaller of the two
