@@ -62,6 +62,7 @@ class FakeVehicleConfig:
         "WP_RADIUS": (90.0, "int16"), "WP_LOITER_RAD": (60.0, "int16"), "AIRSPEED_CRUISE": (22.0, "float"),
         "AIRSPEED_MAX": (30.0, "int16"), "NAVL1_PERIOD": (17.0, "float"), "TECS_HDEM_TCONST": (3.0, "float"),
         "TECS_SPDWEIGHT": (1.0, "float"), "TECS_CLMB_MAX": (5.0, "float"), "TECS_SINK_MAX": (5.0, "float"),
+        "TECS_PITCH_MAX": (15.0, "int8"), "PTCH_LIM_MAX_DEG": (20.0, "float"),
         "RTL_ALTITUDE": (100.0, "float"), "TRIM_ARSPD_CM": (2200.0, "int32"), "ALT_HOLD_RTL": (10000.0, "int32"),
         "FENCE_ENABLE": (0.0, "int8"), "FENCE_ACTION": (1.0, "int8"),
     })
