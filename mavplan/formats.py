@@ -1,6 +1,6 @@
 """Mission files: ``.waypoints`` (QGC WPL 110), ``.plan`` (QGroundControl JSON), GeoJSON, ArduPilot ``.parm``.
 
-Writers return text (callers write it with ``mavplan.outputs.write_atomic``); readers take a path and raise
+Writers return text (callers write it with ``mavplan.files.write_atomic``); readers take a path and raise
 ``InputError`` naming the file and the line or field.  Reading a file this module wrote gives back the
 same ``Mission``.
 
@@ -22,6 +22,7 @@ from typing import Any, Iterable
 
 from mavplan import items as mi
 from mavplan.errors import InputError
+from mavplan.files import read_text
 from mavplan.geodesy import deg_to_e7
 
 WPL_HEADER = "QGC WPL 110"
@@ -140,19 +141,6 @@ def _reseq(item: mi.MissionItem, seq: int) -> mi.MissionItem:
     return mi.MissionItem(**{**item.__dict__, "seq": seq})
 
 
-def _read_text(path: Path, what: str) -> str:
-    try:
-        return path.read_bytes().decode("utf-8-sig")
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such {what} file") from None
-    except IsADirectoryError:
-        raise InputError(f"{path}: is a directory, not a {what} file") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
-
-
 def _num(text: str, where: str, *, integer: bool = False, allow_nan: bool = False) -> float:
     try:
         v = int(text) if integer else float(text)
@@ -184,7 +172,7 @@ def read_waypoints(path: str | Path, autopilot: str = "ardupilot") -> mi.Mission
     path = Path(path)
     if autopilot not in _FIRMWARE:
         raise InputError(f"autopilot must be one of {', '.join(_FIRMWARE)}, got {autopilot!r}")
-    text = _read_text(path, "waypoints")
+    text = read_text(path, "waypoints")
     lines = text.splitlines()
     if not lines or lines[0].strip() != WPL_HEADER:
         first = lines[0].strip()[:40] if lines else ""
@@ -307,7 +295,7 @@ def read_plan(path: str | Path, autopilot: str | None = None) -> mi.Mission:
     path = Path(path)
     src = str(path)
     try:
-        doc = json.loads(_read_text(path, "plan"))
+        doc = json.loads(read_text(path, "plan"))
     except json.JSONDecodeError as exc:
         raise InputError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
     if not isinstance(doc, dict) or doc.get("fileType") != "Plan":
@@ -480,7 +468,7 @@ def write_params(mission: mi.Mission, comment: str = "") -> str:
 def read_params(path: str | Path) -> tuple[tuple[str, float], ...]:
     """Read an ArduPilot parameter file (``NAME VALUE`` or ``NAME,VALUE`` per line, ``#`` comments)."""
     path = Path(path)
-    text = _read_text(path, "parameter")
+    text = read_text(path, "parameter")
     out: list[tuple[str, float]] = []
     seen: set[str] = set()
     for n, line in enumerate(text.splitlines(), start=1):

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from mavplan.errors import InputError
+from mavplan.files import read_text
 
 Vec3 = tuple[float, float, float]
 
@@ -147,16 +148,7 @@ _BOX_KEYS = ({"min_m", "max_m"}, {"name"})
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a TOML scenario file; raises ``InputError`` naming the file and field."""
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such scenario file") from None
-    except IsADirectoryError:
-        raise InputError(f"{path}: is a directory, not a scenario file") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
+    text = read_text(path, "scenario")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

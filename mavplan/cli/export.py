@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from mavplan.errors import InputError
-from mavplan.outputs import check_writable, write_atomic
+from mavplan.files import check_writable, write_atomic
 
 _OUTPUTS = ("waypoints", "plan", "geojson", "params")
 

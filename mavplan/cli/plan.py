@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from mavplan.cli import export, upload
-from mavplan.outputs import check_writable, write_atomic
+from mavplan.files import check_writable, write_atomic
 
 
 def register(sub: argparse._SubParsersAction) -> None:

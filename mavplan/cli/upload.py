@@ -195,7 +195,7 @@ def run_download(args: argparse.Namespace) -> int:
     from mavplan.formats import write_waypoints
     from mavplan.link import download_mission
     from mavplan.link.transport import parse_url
-    from mavplan.outputs import check_writable, write_atomic
+    from mavplan.files import check_writable, write_atomic
 
     parse_url(args.url, args.baud)
     _check_link_args(args)

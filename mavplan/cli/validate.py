@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from mavplan.outputs import check_writable, write_atomic
+from mavplan.files import check_writable, write_atomic
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -1,4 +1,4 @@
-"""Writing output files atomically, never overwriting what the user had unless asked to."""
+"""Files: reading inputs with one-line errors, writing outputs atomically without overwriting what the user had."""
 
 from __future__ import annotations
 
@@ -7,6 +7,21 @@ import tempfile
 from pathlib import Path
 
 from mavplan.errors import InputError
+
+
+def read_text(path: str | Path, what: str) -> str:
+    """The UTF-8 text of an input file (a BOM is dropped); ``InputError`` names the file and what it should be."""
+    path = Path(path)
+    try:
+        return path.read_bytes().decode("utf-8-sig")
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such {what} file") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a directory, not a {what} file") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
 
 
 def check_writable(path: str | Path, force: bool) -> Path:
