@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from mavplan.errors import InputError
+from mavplan.files import read_text
 from mavplan.scenario import Scenario, scenario_from_dict
 
 FORMAT = "mavplan-plan/1"
@@ -98,12 +99,9 @@ def plan_to_json(scenario: Scenario, traj: Trajectory) -> str:
 def load_plan(path: str | Path) -> tuple[Scenario, Trajectory]:
     """Read a ``plan.json`` written by ``mavplan plan --json``; raises ``InputError``."""
     path = Path(path)
+    text = read_text(path, "plan")
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such plan file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read: {exc}") from None
+        doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
