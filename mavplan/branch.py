@@ -32,6 +32,10 @@ DIVE_EVERY = 25
 """Without a plan, every this many nodes the search dives (follows the best child) ..."""
 DIVE_DEPTH = 400
 """... at most this deep."""
+REDIVE_EVERY = 200
+"""With a plan, the search still dives every this many nodes, for a better plan (more pruning)."""
+MAX_OPEN_BYTES = 1.5e9
+"""The search stops (unproved, keeping its best plan) before its open nodes would hold more memory than this."""
 
 
 @dataclass(order=True)
@@ -208,12 +212,14 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         return node.lb >= ub - rel_gap * max(abs(ub), 1e-9)
 
     nodes = 0
+    node_bytes = 8 * (2 * 3 * (n + 1) + 3 * (4 * n + 2)) + 3 * 12 * (6 * n + 2)  # bounds, solutions, bases
     since_dive = DIVE_EVERY
     stopped = False
     last_report = -math.inf
     while heap:
         now = time.monotonic()
-        if nodes >= max_nodes or now > deadline or (best_acc is None and now - t0 > give_up_without_plan_s):
+        if (nodes >= max_nodes or now > deadline or len(heap) * node_bytes > MAX_OPEN_BYTES
+                or (best_acc is None and now - t0 > give_up_without_plan_s)):
             stopped = True
             break
         node = heapq.heappop(heap)
@@ -227,7 +233,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
             continue
         # Without a plan yet, dive now and then: follow the best child down (its siblings stay open), which
         # finds a first plan early; it changes the order of the search only, not what it proves.
-        dive = DIVE_DEPTH if best_acc is None and since_dive >= DIVE_EVERY else 0
+        dive = DIVE_DEPTH if since_dive >= (DIVE_EVERY if best_acc is None else REDIVE_EVERY) else 0
         since_dive = 0 if dive else since_dive + 1
         while node is not None:
             nodes += 1
