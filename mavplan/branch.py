@@ -115,14 +115,15 @@ def _violation(scenario: Scenario, boxes_lohi: list[tuple[np.ndarray, np.ndarray
 
 
 def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, rel_gap: float = 1e-4,
-           segments: frozenset[tuple[int, int]] = frozenset(), progress=None,  # noqa: ANN001
+           segments: frozenset[tuple[int, int]] = frozenset(),
+           arc_cuts: frozenset[tuple[int, float, int]] = frozenset(), progress=None,  # noqa: ANN001
            max_nodes: int = 2_000_000, give_up_without_plan_s: float = math.inf) -> SearchResult:
     """Best-first search of the paper's problem over arrival steps ``steps``; see the module docstring."""
     t0 = time.monotonic()
     deadline = t0 + time_limit_s
     base = milp.forward_bounds(scenario).intersect(milp.box_bounds(scenario))
     goal = np.asarray(scenario.goal_pos_m, float)
-    axes = [reach.AxisLP(scenario, i, base) for i in range(3)]
+    axes = [reach.AxisLP(scenario, i, base, arc_cuts) for i in range(3)]
     boxes = scenario.inflated_obstacles
     boxes_lohi = [(np.asarray(bx.min_m, float), np.asarray(bx.max_m, float)) for bx in boxes]
     P = axes[0].P

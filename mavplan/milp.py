@@ -360,12 +360,15 @@ def _paper_big_m(scenario: Scenario) -> float:
 
 def build(scenario: Scenario, formulation: str = "mavplan", *, bounds: StepBounds | None = None,
           arrival_steps: tuple[int, ...] | None = None,
-          intersample: frozenset[tuple[int, int]] = frozenset()) -> Model:
+          intersample: frozenset[tuple[int, int]] = frozenset(),
+          arc_cuts: frozenset[tuple[int, float, int]] = frozenset()) -> Model:
     """Build the MILP for ``scenario``.
 
     ``bounds`` (mavplan only) are valid per-step bounds; default: ``forward_bounds``.  ``arrival_steps`` are the
     candidate arrival steps (default 1..N); a single one fixes the arrival without a binary.  ``intersample``
-    holds (k, box) pairs whose segment k→k+1 must stay beyond one face of the inflated box at both ends.
+    holds (k, box) pairs whose segment k→k+1 must stay beyond one face of the inflated box at both ends;
+    ``arc_cuts`` (k, t, ±1) keep the arc of step k above the floor (+1) / below the ceiling (−1) at time t into
+    the step: z_k + t·v_k + t²/2·a_k, a linear row that every plan whose arcs respect the floor satisfies.
     Raises ``ValueError`` when the bounds leave no arrival step.
     """
     if formulation not in FORMULATIONS:
@@ -523,6 +526,14 @@ def build(scenario: Scenario, formulation: str = "mavplan", *, bounds: StepBound
                         rows.add([pc, col], [1.0, m], -np.inf, face + m)
             cols.append(col)
         rows.add(cols, [1.0] * len(cols), 1.0, np.inf)
+
+    for k, t, sign in sorted(arc_cuts):
+        cols = [layout.pos(k, 2), layout.vel(k, 2), layout.acc_pos(k, 2), layout.acc_neg(k, 2)]
+        vals = [1.0, t, 0.5 * t * t, -0.5 * t * t]
+        if sign > 0 and pl.floor_z_m is not None:
+            rows.add(cols, vals, pl.floor_z_m, np.inf)
+        elif sign < 0 and pl.ceiling_z_m is not None:
+            rows.add(cols, vals, -np.inf, pl.ceiling_z_m)
 
     A = sparse.csr_matrix((rows.v, (rows.r, rows.c)), shape=(len(rows.lo), ncol))
     return Model(layout, cost, col_lo, col_hi, integ, A, np.asarray(rows.lo, float), np.asarray(rows.hi, float),

@@ -19,7 +19,9 @@ class AxisLP:
     """The one-axis LP of axis ``i``: columns p_0..p_N, v_0..v_N (offsets ``P``, ``V``), a+_0..a+_{N-1},
     a−_0..a−_{N-1} (offsets ``AP``, ``AM``); rows: the dynamics (2N equalities); cost Σ (a+ + a−)."""
 
-    def __init__(self, scenario: Scenario, i: int, bounds: milp.StepBounds) -> None:
+    def __init__(self, scenario: Scenario, i: int, bounds: milp.StepBounds,
+                 arc_cuts: frozenset[tuple[int, float, int]] = frozenset()) -> None:
+        """``arc_cuts``: rows of ``milp.build`` keeping z arcs within the floor/ceiling (axis z only)."""
         import highspy
 
         pl = scenario.planner
@@ -51,8 +53,18 @@ class AxisLP:
             starts.append(len(idx))
             idx += [self.V + k + 1, self.V + k, self.AP + k, self.AM + k]
             val += [1.0, -1.0, -dt, dt]
-        nrow = 2 * n
-        h.addRows(nrow, np.zeros(nrow), np.zeros(nrow), len(idx), np.asarray(starts, np.int32),
+        rlo, rhi = [0.0] * (2 * n), [0.0] * (2 * n)
+        for k, t, sign in (sorted(arc_cuts) if i == 2 else []):
+            bound = pl.floor_z_m if sign > 0 else pl.ceiling_z_m
+            if bound is None:
+                continue
+            starts.append(len(idx))
+            idx += [self.P + k, self.V + k, self.AP + k, self.AM + k]
+            val += [1.0, t, 0.5 * t * t, -0.5 * t * t]
+            rlo.append(bound if sign > 0 else -inf)
+            rhi.append(inf if sign > 0 else bound)
+        nrow = len(rlo)
+        h.addRows(nrow, np.asarray(rlo), np.asarray(rhi), len(idx), np.asarray(starts, np.int32),
                   np.asarray(idx, np.int32), np.asarray(val, float))
         self.h = h
         self._pos_cols = np.arange(self.P, self.P + n + 1, dtype=np.int32)

@@ -158,6 +158,13 @@ def reachability_check(scenario: Scenario, bounds: milp.StepBounds | None = None
     sb = milp.forward_bounds(scenario) if bounds is None else bounds
     goal = np.asarray(scenario.goal_pos_m, float)
     n = scenario.planner.n_steps
+    empty = sb.pos_lo_m[:, 2] > sb.pos_hi_m[:, 2] + 1e-9
+    if np.any(empty):  # only the floor/ceiling can clip the reachable interval
+        k = int(np.argmax(empty))
+        raise InfeasibleError(
+            f"{scenario.name}: starting at z = {p0[2]} m with v_z = {scenario.start_vel_m_s[2]} m/s the vehicle "
+            f"cannot stay within the floor/ceiling: at {k * scenario.planner.dt_s:.2f} s (step {k}) even the "
+            f"strongest a_z = ±{scenario.vehicle.a_max_m_s2[2]} m/s² leaves it outside")
     ok = (sb.pos_lo_m <= goal + 1e-9) & (sb.pos_hi_m >= goal - 1e-9)  # (N+1, 3)
     ok[0] = False
     for i, axis in enumerate("xyz"):
@@ -211,8 +218,8 @@ def integrate(scenario: Scenario, acc: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 def _raise_for(scenario: Scenario, res: RunResult, time_limit_s: float) -> None:
     if res.status == "infeasible":
-        raise InfeasibleError(f"{scenario.name}: HiGHS proved the planning problem infeasible "
-                              "(no path avoids the boxes within the limits and horizon)")
+        raise InfeasibleError(f"{scenario.name}: HiGHS proved the planning problem infeasible (no plan avoids "
+                              "the boxes and keeps the limits, the floor/ceiling and the arrival within the horizon)")
     if res.status == "stopped":
         raise NoSolutionError(f"{scenario.name}: no feasible plan found within the time limit of {time_limit_s:g} s")
     if res.status == "error":
@@ -240,18 +247,27 @@ def plan(scenario: Scenario, time_limit_s: float = 60.0, formulation: str = "mav
     deadline = t0 + time_limit_s
     progress = Progress(quiet, f"{scenario.name}: ", t0=t0)
     steps = reachability_check(scenario)
-    intersample: set[tuple[int, int]] = set()
+    intersample: set[tuple[int, int]] = set()  # (k, box): steps k, k+1 beyond one common face
+    arc_cuts: set[tuple[int, float, int]] = set()  # (k, t, ±1): the arc of step k at t within floor/ceiling
     info: dict = {"formulation": formulation, "n_steps": scenario.planner.n_steps, "lazy_rounds": 0}
+    last_problem = ""
     for _round in range(MAX_LAZY_ROUNDS + 1):
         remaining = deadline - time.monotonic()
         if remaining <= 0:
             raise NoSolutionError(f"{scenario.name}: no feasible plan found within the time limit of {time_limit_s:g} s")
-        if formulation == "paper":
-            traj = _solve_milp(scenario, "paper", steps, frozenset(intersample), remaining, progress, info, t0,
-                               time_limit_s)
-        else:
-            traj = _solve_search(scenario, steps, frozenset(intersample), remaining, progress, info, t0,
-                                 time_limit_s)
+        lazy = (frozenset(intersample), frozenset(arc_cuts))
+        try:
+            if formulation == "paper":
+                traj = _solve_milp(scenario, "paper", steps, lazy, remaining, progress, info, t0, time_limit_s)
+            else:
+                traj = _solve_search(scenario, steps, lazy, remaining, progress, info, t0, time_limit_s)
+        except InfeasibleError:
+            if not intersample:  # arc cuts hold for every safe plan: then it really is infeasible
+                raise
+            # the common-face rows are sufficient, not necessary: refuse rather than claim infeasibility
+            raise UnsafePlanError(f"{scenario.name}: every plan found cuts a box between steps and none keeps "
+                                  f"both ends of the cut steps beyond one face (last: {last_problem}); "
+                                  "try a smaller dt_s or a larger safety_margin_m") from None
         rep = verify.verify(scenario, traj)
         if rep.ok:
             info.update(objective=traj.objective, gap=traj.mip_gap, status=traj.status,
@@ -260,12 +276,15 @@ def plan(scenario: Scenario, time_limit_s: float = 60.0, formulation: str = "mav
             if stats is not None:
                 stats(info)
             return traj
-        new = set(rep.cuts) - intersample
-        if not new or len(rep.cuts) != len(rep.problems):
+        new_cuts = set(rep.cuts) - intersample
+        new_arcs = set(rep.arc_cuts) - arc_cuts
+        if not rep.only_between_steps or not (new_cuts or new_arcs):
             raise UnsafePlanError(f"{scenario.name}: plan fails the safety verification: {rep.problems[0]}")
-        progress.say(f"{len(new)} segment(s) cut a box between steps; adding inter-sample constraints and "
-                     "solving again", force=True)
-        intersample |= new
+        last_problem = rep.problems[0]
+        progress.say(f"{len(new_cuts) + len(new_arcs)} step(s) cut a box or the floor/ceiling between samples; "
+                     "adding inter-sample constraints and solving again", force=True)
+        intersample |= new_cuts
+        arc_cuts |= new_arcs
         info["lazy_rounds"] += 1
     raise UnsafePlanError(f"{scenario.name}: plan still cuts a box between steps after {MAX_LAZY_ROUNDS} rounds")
 
@@ -274,11 +293,11 @@ FALLBACK_FRACTION = 0.4
 """Share of the time limit after which a search with no plan yet hands over to HiGHS's MILP."""
 
 
-def _solve_milp(scenario: Scenario, formulation: str, steps: tuple[int, ...], intersample: frozenset,
+def _solve_milp(scenario: Scenario, formulation: str, steps: tuple[int, ...], lazy: tuple[frozenset, frozenset],
                 remaining: float, progress: Progress, info: dict, t0: float, time_limit_s: float) -> Trajectory:
     try:
         model = milp.build(scenario, formulation, arrival_steps=None if formulation == "paper" else steps,
-                           intersample=intersample)
+                           intersample=lazy[0], arc_cuts=lazy[1])
     except ValueError as exc:
         raise InfeasibleError(f"{scenario.name}: infeasible before solving: {exc}") from None
     info.update(n_cols=model.layout.n_cols, n_binaries=model.n_binaries, n_rows=model.n_rows)
@@ -291,27 +310,27 @@ def _solve_milp(scenario: Scenario, formulation: str, steps: tuple[int, ...], in
                          time.monotonic() - t0)
 
 
-def _solve_search(scenario: Scenario, steps: tuple[int, ...], intersample: frozenset, remaining: float,
+def _solve_search(scenario: Scenario, steps: tuple[int, ...], lazy: tuple[frozenset, frozenset], remaining: float,
                   progress: Progress, info: dict, t0: float, time_limit_s: float) -> Trajectory:
     from mavplan import branch
 
     n = scenario.planner.n_steps
     started = time.monotonic()
-    res = branch.search(scenario, steps, remaining, rel_gap=MIP_REL_GAP, segments=intersample, progress=progress,
-                        give_up_without_plan_s=FALLBACK_FRACTION * time_limit_s)
+    res = branch.search(scenario, steps, remaining, rel_gap=MIP_REL_GAP, segments=lazy[0], arc_cuts=lazy[1],
+                        progress=progress, give_up_without_plan_s=FALLBACK_FRACTION * time_limit_s)
     info.update(n_cols=3 * (4 * n + 2), n_binaries=0, n_rows=3 * 2 * n, nodes=res.nodes,
                 method="branch-and-bound on per-axis LPs")
     if res.first_feasible_s is not None and info.get("first_feasible_s") is None:
         info["first_feasible_s"] = started - t0 + res.first_feasible_s
     if res.acc is None:
         if res.proven:
-            raise InfeasibleError(f"{scenario.name}: proved infeasible: no plan avoids the boxes within the "
-                                  "limits and the horizon")
+            raise InfeasibleError(f"{scenario.name}: proved infeasible: no plan avoids the boxes and keeps the "
+                                  "limits, the floor/ceiling and the arrival within the horizon")
         left = time_limit_s - (time.monotonic() - t0)
         if left > 0.05 * time_limit_s:
             progress.say("no plan from the search yet; handing over to HiGHS's MILP", force=True)
             info["method"] = "HiGHS MILP (fallback)"
-            return _solve_milp(scenario, "mavplan", steps, intersample, left, progress, info, t0, time_limit_s)
+            return _solve_milp(scenario, "mavplan", steps, lazy, left, progress, info, t0, time_limit_s)
         raise NoSolutionError(f"{scenario.name}: no feasible plan found within the time limit of {time_limit_s:g} s")
     pos, vel = integrate(scenario, res.acc)
     dt = scenario.planner.dt_s

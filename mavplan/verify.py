@@ -31,23 +31,32 @@ LIMIT_TOL = 1e-6
 
 @dataclass(frozen=True)
 class Report:
-    """The problems found (one line each) and the (step, box) pairs whose segment or arc cuts a real box."""
+    """The problems found (one line each), the (step, box) pairs whose segment or arc cuts a real box, and the
+    arcs that cross the floor or the ceiling between two steps that are within."""
 
     problems: tuple[str, ...] = ()
     cuts: tuple[tuple[int, int], ...] = field(default_factory=tuple)
+    arc_cuts: tuple[tuple[int, float, int], ...] = field(default_factory=tuple)
+    """(k, t_s, +1 floor / −1 ceiling): the arc from step k is beyond the floor/ceiling at t_s into the step."""
+
+    @property
+    def only_between_steps(self) -> bool:
+        """True when every problem is a cut between steps (fixable by inter-sample constraints)."""
+        return bool(self.problems) and len(self.problems) == len(self.cuts) + len(self.arc_cuts)
 
     @property
     def ok(self) -> bool:
         return not self.problems
 
 
-def _arc_z_extremes(p0: float, v0: float, a: float, dt: float) -> tuple[float, float]:
-    zs = [p0, p0 + v0 * dt + 0.5 * a * dt * dt]
+def _arc_z_extremes(p0: float, v0: float, a: float, dt: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    """((z_min, t_min), (z_max, t_max)) of z(t) = p0 + v0 t + a t²/2 on [0, dt]."""
+    pts = [(p0, 0.0), (p0 + v0 * dt + 0.5 * a * dt * dt, dt)]
     if abs(a) > 1e-12:
         t = -v0 / a
         if 0.0 < t < dt:
-            zs.append(p0 + v0 * t + 0.5 * a * t * t)
-    return min(zs), max(zs)
+            pts.append((p0 + v0 * t + 0.5 * a * t * t, t))
+    return min(pts), max(pts)
 
 
 def verify(scenario: Scenario, traj: Trajectory) -> Report:
@@ -87,14 +96,23 @@ def verify(scenario: Scenario, traj: Trajectory) -> Report:
         k, i = np.unravel_index(np.argmax(over), acc.shape)
         problems.append(f"acceleration {acc[k, i]:.4f} m/s² on axis {'xyz'[i]} at step {k} exceeds {amax[i]}")
 
+    arc_cuts: list[tuple[int, float, int]] = []
+    fl, ce = pl.floor_z_m, pl.ceiling_z_m
+    for k in range(n + 1):
+        if fl is not None and pos[k, 2] < fl - POS_TOL_M:
+            problems.append(f"step {k} is below the floor {fl} m (z = {pos[k, 2]:.4f} m)")
+        if ce is not None and pos[k, 2] > ce + POS_TOL_M:
+            problems.append(f"step {k} is above the ceiling {ce} m (z = {pos[k, 2]:.4f} m)")
     for k in range(n):
-        zlo, zhi = _arc_z_extremes(pos[k, 2], vel[k, 2], acc[k, 2], dt)
-        if pl.floor_z_m is not None and zlo < pl.floor_z_m - POS_TOL_M:
-            problems.append(f"below the floor {pl.floor_z_m} m between steps {k} and {k + 1} (z = {zlo:.3f} m)")
-            break
-        if pl.ceiling_z_m is not None and zhi > pl.ceiling_z_m + POS_TOL_M:
-            problems.append(f"above the ceiling {pl.ceiling_z_m} m between steps {k} and {k + 1} (z = {zhi:.3f} m)")
-            break
+        (zlo, tlo), (zhi, thi) = _arc_z_extremes(pos[k, 2], vel[k, 2], acc[k, 2], dt)
+        ends_ok = all((fl is None or pos[j, 2] >= fl - POS_TOL_M) and (ce is None or pos[j, 2] <= ce + POS_TOL_M)
+                      for j in (k, k + 1))
+        if ends_ok and fl is not None and zlo < fl - POS_TOL_M:
+            problems.append(f"below the floor {fl} m between steps {k} and {k + 1} (z = {zlo:.4f} m)")
+            arc_cuts.append((k, tlo, +1))
+        elif ends_ok and ce is not None and zhi > ce + POS_TOL_M:
+            problems.append(f"above the ceiling {ce} m between steps {k} and {k + 1} (z = {zhi:.4f} m)")
+            arc_cuts.append((k, thi, -1))
 
     a = traj.arrival_step
     if not 0 <= a <= n:
@@ -122,7 +140,7 @@ def verify(scenario: Scenario, traj: Trajectory) -> Report:
                 what = "segment and arc" if seg and arc else "segment" if seg else "arc"
                 problems.append(f"the {what} from step {k} to {k + 1} cuts obstacle {b}")
                 cuts.append((k, b))
-    return Report(tuple(problems), tuple(cuts))
+    return Report(tuple(problems), tuple(cuts), tuple(arc_cuts))
 
 
 def check(scenario: Scenario, traj: Trajectory) -> None:

@@ -58,7 +58,7 @@ BAD_INPUTS = {
                        "goal.pos_m"),
     "horizon too short": (edited("horizon_s = 20.0", "horizon_s = 5.0"), 3, "cannot be reached within the horizon"),
     "walled off": (edited("horizon_s = 20.0\ndt_s = 0.15", "horizon_s = 20.0\ndt_s = 1.0\nceiling_z_m = 100.0")
-                   + "\n[[obstacles]]\nmin_m = [-1000.0, 60.0, -10.0]\nmax_m = [1000.0, 70.0, 200.0]\n",
+                   + "\n[[obstacles]]\nmin_m = [-1000.0, 60.0, -10.0]\nmax_m = [1000.0, 100.0, 200.0]\n",
                    3, "proved infeasible"),
 }
 

@@ -116,9 +116,11 @@ def test_goal_out_of_reach_is_refused_before_solving_naming_the_axis():
 
 
 def test_walled_off_goal_is_proved_infeasible():
+    # the inflated wall is 44 m thick: no step of at most 36 m/s × 1 s can jump it (a thinner wall could be
+    # jumped between two samples, and then the plan is refused as unsafe instead)
     d = base(horizon_s=20.0, dt_s=1.0)
     d["planner"]["ceiling_z_m"] = 100.0
-    d["obstacles"] = [{"min_m": [-1000.0, 60.0, -10.0], "max_m": [1000.0, 70.0, 200.0]}]
+    d["obstacles"] = [{"min_m": [-1000.0, 60.0, -10.0], "max_m": [1000.0, 100.0, 200.0]}]
     with pytest.raises(InfeasibleError, match="infeasible"):
         plan(scenario_from_dict(d), time_limit_s=30, quiet=True)
 
@@ -126,8 +128,8 @@ def test_walled_off_goal_is_proved_infeasible():
 def test_walled_off_goal_is_infeasible_for_the_literal_model_too():
     d = base(horizon_s=10.0, dt_s=1.0)
     d["planner"]["ceiling_z_m"] = 100.0
-    d["goal"]["pos_m"] = [100.0, 90.0, 20.0]
-    d["obstacles"] = [{"min_m": [-1000.0, 60.0, -10.0], "max_m": [1000.0, 70.0, 200.0]}]
+    d["goal"]["pos_m"] = [100.0, 110.0, 20.0]
+    d["obstacles"] = [{"min_m": [-1000.0, 60.0, -10.0], "max_m": [1000.0, 100.0, 200.0]}]
     with pytest.raises(InfeasibleError):
         plan(scenario_from_dict(d), time_limit_s=30, formulation="paper", quiet=True)
 
@@ -182,3 +184,33 @@ def test_fallback_to_highs_milp_reaches_the_same_optimum(monkeypatch):
     assert st["method"] == "HiGHS MILP (fallback)" and st["lazy_rounds"] == 0
     assert fb.status == "optimal" and verify.verify(s, fb).ok
     assert fb.objective == pytest.approx(ours.objective, rel=2e-4, abs=1e-6)
+
+
+def test_a_dive_that_cannot_level_off_above_the_floor_is_refused_before_solving():
+    d = base(horizon_s=20.0, dt_s=0.15)
+    d["start"] = {"pos_m": [0.0, 0.0, 3.0], "vel_m_s": [17.0, 2.0, -6.0]}  # needs 9 m to stop at 2 m/s²
+    with pytest.raises(InfeasibleError, match="cannot stay within the floor/ceiling"):
+        plan(scenario_from_dict(d), time_limit_s=30, quiet=True)
+
+
+def test_a_thin_wall_jumped_between_samples_is_refused_as_unsafe():
+    # 14 m (inflated) < 36 m/s × 1 s: steps can lie on both sides, but every chord crosses the wall
+    from mavplan.errors import UnsafePlanError
+
+    d = base(horizon_s=20.0, dt_s=1.0)
+    d["planner"]["ceiling_z_m"] = 100.0
+    d["obstacles"] = [{"min_m": [-1000.0, 60.0, -10.0], "max_m": [1000.0, 70.0, 200.0]}]
+    with pytest.raises(UnsafePlanError, match="cuts a box between steps"):
+        plan(scenario_from_dict(d), time_limit_s=30, quiet=True)
+
+
+def test_arcs_that_dip_under_the_floor_get_cuts_and_the_plan_is_safe():
+    # at dt = 2 s, braking a descent of 2 m/s from z = 1 m keeps the steps above the floor with a_z = 1.5,
+    # but that arc dips to -0.33 m; the cut z_k + t v_k + t²/2 a_k ≥ 0 at the dip forces a safe plan
+    d = base(horizon_s=20.0, dt_s=2.0)
+    d["start"] = {"pos_m": [0.0, 0.0, 1.0], "vel_m_s": [17.0, 2.0, -2.0]}
+    st: dict = {}
+    traj = plan(scenario_from_dict(d), time_limit_s=30, quiet=True, stats=st.update)
+    assert st["lazy_rounds"] >= 1
+    assert verify.verify(scenario_from_dict(d), traj).ok
+    assert traj.acc_m_s2[0, 2] == pytest.approx(2.0, abs=1e-3)  # the only safe first step: (nearly) full climb
