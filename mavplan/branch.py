@@ -11,8 +11,12 @@ one small LP.  Best-first order by lower bound; the search stops when the best o
 within the relative gap, which proves the incumbent optimal for the paper's problem (eqs. 6, 11, 14, 15 with
 Σβ = 1), arrival at any step 1..N.
 
+Roots (one per arrival step) are first bounded in closed form and get their LPs only when reached; the search
+dives now and then (follows the best child, siblings stay open) to find good plans early.
+
 Inter-sample pairs (k, b) (added after a verification found a cut) demand that steps k and k+1 both lie
-beyond one common face of inflated box b; they are branched on in the same way.
+beyond one common face of box b (``milp.segment_face``); they are branched on in the same way.  Arc cuts keep
+z arcs within the floor/ceiling; they are rows of the z axis LP.
 """
 
 from __future__ import annotations
