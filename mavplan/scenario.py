@@ -143,6 +143,7 @@ _SECTIONS: dict[str, tuple[set[str], set[str]]] = {  # section: (required keys, 
     ),
 }
 _BOX_KEYS = ({"min_m", "max_m"}, {"name"})
+_ALT_LIMIT_M = 10_000.0  # home altitude AMSL is refused below -10 km or above 100 km
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -219,7 +220,11 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
         raise ck.fail("origin.lon_deg", f"longitude must be within [-180, 180], got {lon}")
     if lat == 0.0 and lon == 0.0:
         raise ck.fail("origin", "lat/lon 0,0 is the 'no position' value of autopilots; give the real home")
-    origin = Origin(lat, lon, ck.number(o["alt_amsl_m"], "origin.alt_amsl_m"))
+    alt = ck.number(o["alt_amsl_m"], "origin.alt_amsl_m")
+    if not -_ALT_LIMIT_M <= alt <= 10 * _ALT_LIMIT_M:  # beyond this the WGS84 conversion of the mission is meaningless
+        raise ck.fail("origin.alt_amsl_m", f"home altitude must be within [{-_ALT_LIMIT_M:g}, {10 * _ALT_LIMIT_M:g}] m, "
+                      f"got {alt:g}")
+    origin = Origin(lat, lon, alt)
 
     v = sec["vehicle"]
     vehicle = Vehicle(
@@ -245,8 +250,10 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
     )
     if planner.dt_s > planner.horizon_s:
         raise ck.fail("planner.dt_s", f"step {planner.dt_s} s is longer than the horizon {planner.horizon_s} s")
-    if planner.n_steps > 2000:
-        raise ck.fail("planner.dt_s", f"{planner.n_steps} steps is too many (at most 2000); use a larger dt_s")
+    steps = planner.horizon_s / planner.dt_s  # compared before round(): a huge ratio is inf, which round() rejects
+    if not steps < 2000.5:
+        raise ck.fail("planner.dt_s", f"horizon {planner.horizon_s:g} s / dt {planner.dt_s:g} s is {steps:.4g} steps, "
+                      "too many (at most 2000); use a larger dt_s")
     if floor is not None and ceiling is not None and ceiling <= floor:
         raise ck.fail("planner.ceiling_z_m", f"ceiling {ceiling} m must be above the floor {floor} m")
 

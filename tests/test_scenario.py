@@ -51,6 +51,11 @@ def test_floor_none_disables_the_floor_and_inflation_grows_boxes():
     (lambda d: d["obstacles"].append({"min_m": [0, 0, 0], "max_m": [1, 1, 1], "colour": "red"}),
      "obstacles[3].colour: unknown key"),
     (lambda d: d["planner"].update(dt_s=30.0), "longer than the horizon"),
+    # a ratio that overflows to inf must still be a one-line InputError, not round(inf)'s OverflowError
+    (lambda d: d["planner"].update(horizon_s=1e300, dt_s=1e-10), "planner.dt_s: .* too many"),
+    # an absurd home altitude once made pymap3d return NaN after the solve ("latitude/longitude nan")
+    (lambda d: d["origin"].update(alt_amsl_m=1e300), "origin.alt_amsl_m: home altitude must be within"),
+    (lambda d: d["origin"].update(alt_amsl_m=-1e7), "origin.alt_amsl_m"),
 ])
 def test_bad_values_name_the_field(edit, needle):
     d = load_scenario(MISSIONS / "paper-1.toml").to_dict()
