@@ -93,6 +93,9 @@ def test_no_solution_in_time_exit_4(tmp_path, capsys):
     (["--plot", "{tmp}/plan.gif"], "unsupported picture format"),
     (["--json", "{tmp}/nofolder/plan.json"], "does not exist"),
     (["--json", "{tmp}/exists.json"], "already exists"),
+    # the later output used to replace the earlier one silently
+    (["--json", "{tmp}/p.json", "--waypoints", "{tmp}/./p.json"], "two outputs name the same file"),
+    (["--plot", "{tmp}/p.png", "--geojson", "{tmp}/p.png"], "two outputs name the same file"),
 ])
 def test_bad_options_are_refused_before_solving(tmp_path, capsys, args, needle):
     (tmp_path / "exists.json").write_text("keep me")
@@ -107,3 +110,44 @@ def test_bad_options_are_refused_before_solving(tmp_path, capsys, args, needle):
 def test_missing_scenario_file(tmp_path, capsys):
     code, out, err = run(capsys, ["plan", str(tmp_path / "nope.toml"), "--quiet"])
     assert code == 2 and "no such scenario file" in err and len(err.strip().splitlines()) == 1
+
+
+GOAL_BY_A_WALL = """name = "goal-by-a-wall"
+[origin]
+lat_deg = 47.4
+lon_deg = 8.5
+alt_amsl_m = 400.0
+[vehicle]
+v_max_m_s = 30.0
+a_max_m_s2 = [3.0, 3.0, 2.0]
+[start]
+pos_m = [0.0, 0.0, 10.0]
+vel_m_s = [20.0, 0.0, 0.0]
+[goal]
+pos_m = [200.0, 0.0, 20.0]
+[planner]
+horizon_s = 20.0
+dt_s = 0.5
+safety_margin_m = 2.0
+[[obstacles]]
+min_m = [205.5, -10.0, 0.0]
+max_m = [220.0, 10.0, 40.0]
+"""
+
+
+def test_a_mission_that_cannot_be_built_leaves_no_plan_or_picture(tmp_path, capsys):
+    # The plan solves, but no loiter circle fits at the goal: the command fails (exit 5) after the solve.  It used
+    # to have written plan.json and plan.png already, so a failed command left outputs behind.
+    src = tmp_path / "wall.toml"
+    src.write_text(GOAL_BY_A_WALL, encoding="utf-8")
+    outs = [tmp_path / n for n in ("plan.json", "plan.png", "m.waypoints", "m.plan")]
+    code, out, err = run(capsys, ["plan", str(src), "--quiet", "--json", str(outs[0]), "--plot", str(outs[1]),
+                                  "--waypoints", str(outs[2]), "--plan", str(outs[3])])
+    assert code == 5, err
+    assert "loiter" in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["wall.toml"]
+    # With an end that fits, the same command writes all four.
+    code, out, err = run(capsys, ["plan", str(src), "--quiet", "--end", "rtl", "--json", str(outs[0]),
+                                  "--plot", str(outs[1]), "--waypoints", str(outs[2]), "--plan", str(outs[3])])
+    assert code == 0, err
+    assert all(p.stat().st_size > 0 for p in outs)

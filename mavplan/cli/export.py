@@ -5,6 +5,7 @@ Interface used by ``cli/plan.py``:
   check_mission_outputs(args)                       refuses existing outputs early (before solving)
   wants_mission(args) -> bool                       any mission output requested
   mission_from_args(args, scenario, traj) -> Mission
+  render_mission_outputs(args, mission, scenario, traj) -> {path: text}
   write_mission_outputs(args, mission, scenario, traj)
 """
 
@@ -17,7 +18,7 @@ from pathlib import Path
 from mavplan.errors import InputError
 from mavplan.files import check_writable, write_atomic
 
-_OUTPUTS = ("waypoints", "plan", "geojson", "params")
+OUTPUTS = ("waypoints", "plan", "geojson", "params")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -87,7 +88,7 @@ def options_from_args(args: argparse.Namespace):
 def check_mission_outputs(args: argparse.Namespace) -> None:
     """Refuse bad options and outputs that exist (without --force) before any long work."""
     options_from_args(args)
-    paths = [getattr(args, name) for name in _OUTPUTS if getattr(args, name)]
+    paths = [getattr(args, name) for name in OUTPUTS if getattr(args, name)]
     resolved = [Path(p).resolve() for p in paths]
     if len(set(resolved)) != len(resolved):
         raise InputError("two mission outputs name the same file")
@@ -98,7 +99,7 @@ def check_mission_outputs(args: argparse.Namespace) -> None:
 
 
 def wants_mission(args: argparse.Namespace) -> bool:
-    return any(getattr(args, name) for name in _OUTPUTS)
+    return any(getattr(args, name) for name in OUTPUTS)
 
 
 def mission_from_args(args: argparse.Namespace, scenario, traj):
@@ -116,10 +117,11 @@ def mission_from_args(args: argparse.Namespace, scenario, traj):
     return build.mission
 
 
-def write_mission_outputs(args: argparse.Namespace, mission, scenario, traj) -> None:
+def render_mission_outputs(args: argparse.Namespace, mission, scenario, traj) -> dict[str, str]:
+    """The text of every mission file asked for, by path (nothing is written)."""
     from mavplan import formats
 
-    texts = {}
+    texts: dict[str, str] = {}
     if args.waypoints:
         texts[args.waypoints] = formats.write_waypoints(mission)
     if args.plan:
@@ -128,6 +130,11 @@ def write_mission_outputs(args: argparse.Namespace, mission, scenario, traj) -> 
         texts[args.geojson] = formats.write_geojson(mission, scenario, traj)
     if args.params:
         texts[args.params] = formats.write_params(mission, comment=f"scenario {scenario.name} ({scenario.source})")
+    return texts
+
+
+def write_mission_outputs(args: argparse.Namespace, mission, scenario, traj) -> None:
+    texts = render_mission_outputs(args, mission, scenario, traj)
     for path, text in texts.items():  # everything is rendered before the first file is written
         write_atomic(path, text, force=args.force)
 

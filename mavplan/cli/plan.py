@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from mavplan.cli import export, upload
 from mavplan.files import check_writable, write_atomic
@@ -35,6 +36,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.time_limit > 0:
         raise InputError(f"--time-limit must be > 0 s, got {args.time_limit}")
     scenario = load_scenario(args.scenario)
+    named = [out for out in (args.json, args.plot, *(getattr(args, n) for n in export.OUTPUTS)) if out]
+    if len({Path(out).resolve() for out in named}) != len(named):
+        raise InputError("two outputs name the same file: " + ", ".join(named))
     for out in (args.json, args.plot):
         if out:
             check_writable(out, args.force)
@@ -47,15 +51,21 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"{scenario.name}: {traj.status}, objective {traj.objective:.4f}, gap {traj.mip_gap:.2%}, "
               f"arrival step {traj.arrival_step}/{traj.n_steps}, {traj.solve_time_s:.2f} s", file=sys.stderr)
+    # Build and render everything first: a mission that cannot be made (a loiter circle that does not fit, too
+    # many items, ...) must leave no plan.json or picture behind from a command that failed.
+    mission = None
+    outputs: dict[str, str | bytes] = {}
+    if export.wants_mission(args) or args.upload:
+        mission = export.mission_from_args(args, scenario, traj)
+        outputs.update(export.render_mission_outputs(args, mission, scenario, traj))
     if args.json:
-        write_atomic(args.json, plan_to_json(scenario, traj), force=args.force)
+        outputs[args.json] = plan_to_json(scenario, traj)
     if args.plot:
         from mavplan.plot import plot_plan
 
-        write_atomic(args.plot, plot_plan(scenario, traj, args.plot), force=args.force)
-    if export.wants_mission(args) or args.upload:
-        mission = export.mission_from_args(args, scenario, traj)
-        export.write_mission_outputs(args, mission, scenario, traj)
-        if args.upload:
-            upload.upload_from_args(args, mission)
+        outputs[args.plot] = plot_plan(scenario, traj, args.plot)
+    for path, data in outputs.items():
+        write_atomic(path, data, force=args.force)
+    if args.upload:
+        upload.upload_from_args(args, mission)
     return 0
