@@ -748,11 +748,27 @@ def build_mission(scenario: Scenario, traj: Trajectory, options: MissionOptions 
     return plan_mission(scenario, traj, options).mission
 
 
-def mission_from_plan_file(path: str | Path, options: MissionOptions = MissionOptions()) -> mi.Mission:
-    """Read a ``plan.json`` (``mavplan plan --json``) and build its mission with ``options``."""
+def load_checked_plan(path: str | Path) -> tuple[Scenario, Trajectory]:
+    """Read a ``plan.json`` and run the post-solve safety verification on it again.
+
+    A saved plan is a file anyone can edit (or that an older mavplan wrote): a moved point, a zeroed
+    acceleration or an added box must not become a mission.  Raises ``InputError`` (unreadable) or
+    ``UnsafePlanError`` naming the file and the first problem.
+    """
     from mavplan.trajectory import load_plan
+    from mavplan.verify import verify
 
     scenario, traj = load_plan(path)
+    rep = verify(scenario, traj)
+    if not rep.ok:
+        more = f" (and {len(rep.problems) - 1} more problems)" if len(rep.problems) > 1 else ""
+        raise UnsafePlanError(f"{path}: plan fails the safety verification: {rep.problems[0]}{more}")
+    return scenario, traj
+
+
+def mission_from_plan_file(path: str | Path, options: MissionOptions = MissionOptions()) -> mi.Mission:
+    """Read a ``plan.json`` (``mavplan plan --json``), verify it again and build its mission with ``options``."""
+    scenario, traj = load_checked_plan(path)
     return build_mission(scenario, traj, options)
 
 

@@ -113,3 +113,24 @@ def test_plan_refuses_an_existing_mission_output_before_solving(tmp_path, capsys
     out.write_text("keep\n")
     code, err = _run(capsys, "plan", MISSIONS / "paper-1.toml", "--waypoints", out)
     assert code == 2 and "already exists" in err and out.read_text() == "keep\n"
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda d: d["pos_m"][5].__setitem__(0, d["pos_m"][5][0] + 1000.0), "dynamics broken"),
+    (lambda d: d.__setitem__("acc_m_s2", [[0.0, 0.0, 0.0]] * len(d["acc_m_s2"])), "dynamics broken"),
+    (lambda d: d.__setitem__("dt_s", -1.0), "steps of -1.0 s"),
+    (lambda d: d["scenario"]["obstacles"].append({"min_m": [p - 1.0 for p in d["pos_m"][3]],
+                                                  "max_m": [p + 1.0 for p in d["pos_m"][3]]}), "inside obstacle"),
+])
+def test_an_edited_plan_that_is_no_longer_safe_is_refused(tmp_path, plan_file, capsys, edit, match):
+    # export used to turn any readable plan.json into a mission: a step moved 1 km, zeroed accelerations, a
+    # negative dt or a box added over the path all exported with exit 0.
+    doc = json.loads(plan_file.read_text())
+    edit(doc)
+    plan_file.write_text(json.dumps(doc))
+    out = tmp_path / "m.waypoints"
+    code, err = _run(capsys, "export", plan_file, "--waypoints", out, "--quiet")
+    assert code == 5, err
+    line, = err.strip().splitlines()
+    assert line.startswith(f"mavplan: error: {plan_file}: plan fails the safety verification") and match in line
+    assert not out.exists()

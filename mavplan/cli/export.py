@@ -140,12 +140,12 @@ def write_mission_outputs(args: argparse.Namespace, mission, scenario, traj) -> 
 
 
 def run(args: argparse.Namespace) -> int:
-    from mavplan.trajectory import load_plan
+    from mavplan.mission import load_checked_plan
 
     if not wants_mission(args):
         raise InputError("nothing to write: give at least one of --waypoints, --plan, --geojson, --params")
     check_mission_outputs(args)
-    scenario, traj = load_plan(args.plan_json)
+    scenario, traj = load_checked_plan(args.plan_json)
     mission = mission_from_args(args, scenario, traj)
     write_mission_outputs(args, mission, scenario, traj)
     return 0
