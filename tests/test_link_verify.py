@@ -75,3 +75,13 @@ def test_signing_key_forms(tmp_path):
     with pytest.raises(InputError) as info:
         load_signing_key(key.hex()[:-1])
     assert key.hex()[:-1] not in str(info.value)
+
+
+def test_one_differing_item_is_not_called_a_mixed_mission():
+    """Only item 7 differs: the message must not claim items 7..9 are the old mission."""
+    new = _mission(10, 100.0)
+    one_off = compare_items(new, new[:7] + (replace(new[7], z_alt_m=1.0),) + new[8:], seq0_is_home=True)
+    text = one_off.describe()
+    assert not one_off.ok
+    assert "items 7..9 are not" not in text and "MIXED" not in text
+    assert "1 of 10 mission items differ on board (seq 7)" in text

@@ -85,7 +85,10 @@ class Comparison:
 
     @property
     def mixed(self) -> bool:
-        """A prefix of the new items is on board, followed by items that are not the new ones."""
+        """A prefix of the new items is on board, followed by items that are not the new ones.
+
+        ``describe`` calls it MIXED (new prefix, then the rest not new) only when every item after the prefix
+        differs; isolated differences after a matching prefix are listed by seq instead."""
         first_real = 1 if self.seq0_is_home else 0
         k = self.leading_matches
         return k > first_real and bool(self.diffs) and k < self.n_sent
@@ -98,7 +101,8 @@ class Comparison:
         k = self.leading_matches
         detail = "; ".join(f"item {s}: {', '.join(d)}" for s, d in self.diffs[:3])
         more = f" (and {len(self.diffs) - 3} more differing items)" if len(self.diffs) > 3 else ""
-        if self.mixed:
+        tail_differs = len([s for s, _ in self.diffs if s >= k]) == min(n, m) - k
+        if self.mixed and tail_differs:
             head = (f"the vehicle holds a MIXED {self.what}: items {first_real}..{k - 1} are the new ones, items "
                     f"{k}..{m - 1} are not (the previous {self.what}, overwritten in place only as far as the "
                     f"upload got); {m} items on board, {n} sent")
