@@ -82,13 +82,27 @@ def _fmt(v: float) -> str:
     return s if float(s) == v else repr(float(v))
 
 
+_FLOAT32_MAX = 3.4028234663852886e38
+_FRAME_MAX = 21  # MAV_FRAME_LOCAL_FLU, the highest MAV_FRAME value
+
+
 def _check_item(item: mi.MissionItem, where: str) -> None:
+    # MISSION_ITEM_INT carries command as uint16, frame/current/autocontinue as uint8, params and z as float32:
+    # a value outside them cannot be sent (or is a different number once sent), and an unknown frame would make
+    # x/y be read as local metres instead of degrees.
+    if not 0 <= item.command <= 0xFFFF:
+        raise InputError(f"{where}: command {item.command} is not a MAVLink command (0..65535)")
+    if not 0 <= item.frame <= _FRAME_MAX:
+        raise InputError(f"{where}: frame {item.frame} is not a MAV_FRAME (0..{_FRAME_MAX})")
+    for name in ("current", "autocontinue"):
+        if not 0 <= getattr(item, name) <= 0xFF:
+            raise InputError(f"{where}: {name} {getattr(item, name)} is out of range (0..255)")
     for name in ("param1", "param2", "param3", "param4"):
         v = getattr(item, name)
-        if math.isinf(v):
-            raise InputError(f"{where}: {name} is infinite")
-    if not math.isfinite(item.z_alt_m):
-        raise InputError(f"{where}: altitude {item.z_alt_m} is not finite")
+        if math.isinf(v) or abs(v) > _FLOAT32_MAX:
+            raise InputError(f"{where}: {name} {v} is infinite or beyond a float32")
+    if not math.isfinite(item.z_alt_m) or abs(item.z_alt_m) > _FLOAT32_MAX:
+        raise InputError(f"{where}: altitude {item.z_alt_m} is not finite or beyond a float32")
     canonical = mi.FRAME_CANONICAL.get(item.frame, item.frame)
     if canonical in (mi.FRAME_GLOBAL, mi.FRAME_GLOBAL_RELATIVE_ALT, 10):
         if not (-900_000_000 <= item.x_lat_e7 <= 900_000_000 and -1_800_000_000 <= item.y_lon_e7 <= 1_800_000_000):

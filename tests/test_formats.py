@@ -96,6 +96,7 @@ def test_mission_planner_style_file_is_read(tmp_path):
     assert m.items[2].command == mi.CMD_NAV_RETURN_TO_LAUNCH and m.home_alt_amsl_m == 584.0
 
 
+_HOME = "QGC WPL 110\n0\t0\t0\t16\t0\t0\t0\t0\t-35.3\t149.1\t584\t1\n"
 BAD_WAYPOINT_ROWS = [
     ("QGC WPL 120\n", "line 1: expected the header"),
     ("QGC WPL 110\n0\t0\t0\t16\t0\t0\t0\t0\t-35.3\t149.1\t584\n", "line 2: expected 12 fields, got 11"),
@@ -112,6 +113,13 @@ BAD_WAYPOINT_ROWS = [
     ("QGC WPL 110\n0\t0\t0\t16\t0\t0\t0\t0\t-35.3\t149.1\t584\t1\n1\t0\t3\t16\t0\t0\t0\t0\t95\t149.1\t5\t1\n",
      "line 3: lat/lon 95.0, 149.1 out of range"),
     ("QGC WPL 110\n0\t0\t3\t16\t0\t0\t0\t0\t-35.3\t149.1\t584\t1\n", "home row must be in MAV_FRAME_GLOBAL"),
+    # values MISSION_ITEM_INT cannot carry were read as a mission (and an unknown frame turned -35.3° into -35 m)
+    (_HOME + "1\t0\t3\t99999999999\t0\t0\t0\t0\t-35.3\t149.1\t5\t1\n", "line 3: command 99999999999 is not"),
+    (_HOME + "1\t0\t99\t16\t0\t0\t0\t0\t-35.3\t149.1\t5\t1\n", "line 3: frame 99 is not a MAV_FRAME"),
+    (_HOME + "1\t0\t-3\t16\t0\t0\t0\t0\t-35.3\t149.1\t5\t1\n", "line 3: frame -3 is not a MAV_FRAME"),
+    (_HOME + "1\t0\t3\t16\t0\t0\t0\t0\t-35.3\t149.1\t5\t300\n", "line 3: autocontinue 300 is out of range"),
+    (_HOME + "1\t0\t3\t16\t0\t0\t0\t0\t-35.3\t149.1\t1e300\t1\n", "line 3: altitude 1e+300 is not finite or"),
+    (_HOME + "1\t0\t3\t16\t1e39\t0\t0\t0\t-35.3\t149.1\t5\t1\n", "line 3: param1 1e+39 is infinite or"),
 ]
 
 
