@@ -1,6 +1,7 @@
 """Pure checks of a flown track (``FlightLog``) against its scenario → a frozen ``ValidationReport``.
 
-The verdict FAILS when the track, at its full rate (100 Hz), enters a real (not inflated) box, goes
+The verdict FAILS when the track, at its full rate (100 Hz), enters a real (not inflated) box (a sample
+inside it, or the straight piece between two samples through a box thinner than one step), goes
 below the ground (z < 0, the home's height) or below the scenario's floor, does not reach the goal's
 waypoint, or stalls.  Accelerations beyond the stated tolerance are reported (``acc_within_tolerance``,
 ``warnings``) and fail the verdict only with ``strict_acc`` — ArduPlane's stepwise altitude targets make
@@ -140,6 +141,23 @@ def path_accelerations(t_s: np.ndarray, vel_m_s: np.ndarray, window_s: float) ->
     return (v[hi] - v[lo]) / span[:, None]
 
 
+def _crossing_between_samples(pos: np.ndarray, sd: np.ndarray, box: Any) -> int | None:
+    """Index i of the first straight piece pos[i]→pos[i+1] (pos (M, 3)) that passes through ``box`` although
+    neither sample is inside it (a box thinner than the distance flown in one sample step), else None.
+    ``sd`` (M,): the samples' signed distances to the box; only pieces longer than their ends' distance
+    can reach it, so only those are tested exactly."""
+    from mavplan.geometry import segment_intersects_box
+
+    if len(pos) < 2:
+        return None
+    step = np.linalg.norm(np.diff(pos, axis=0), axis=1)
+    near = np.flatnonzero((sd[:-1] < step) & (sd[1:] < step))
+    for i in near:
+        if segment_intersects_box(pos[i], pos[i + 1], box):
+            return int(i)
+    return None
+
+
 def validate_flight(scenario: Scenario, log: Any, *, acc_tolerance: float = ACC_TOLERANCE,
                     acc_window_s: float | None = None, stall_speed_m_s: float | None = None,
                     strict_acc: bool = False) -> ValidationReport:
@@ -165,11 +183,18 @@ def validate_flight(scenario: Scenario, log: Any, *, acc_tolerance: float = ACC_
         clearance = np.minimum(clearance, sd)
         j = int(np.argmin(sd))
         c = float(sd[j])
-        used = max(0.0, (d - c) / d) if d > 0 else (math.inf if c <= 0 else 0.0)
         name = box.name or f"obstacles[{i}]"
-        obstacles.append(ObstacleClearance(name, c, used, float(t[j])))
+        cross = _crossing_between_samples(pos, sd, box) if c >= 0 else None
         if c < 0:
             failures.append(f"the flown track enters {name} ({-c:.2f} m deep at t = {t[j]:.2f} s)")
+        elif cross is not None:
+            c, j = 0.0, cross   # through the box between two samples: no sample inside to measure a depth
+            clearance[j] = min(clearance[j], 0.0)
+            failures.append(f"the flown track crosses {name} between the samples at t = {t[j]:.2f} and "
+                            f"{t[j + 1]:.2f} s (the box is thinner than the "
+                            f"{np.linalg.norm(pos[j + 1] - pos[j]):.2f} m flown between them)")
+        used = max(0.0, (d - c) / d) if d > 0 else (math.inf if c <= 0 else 0.0)
+        obstacles.append(ObstacleClearance(name, c, used, float(t[j])))
     min_clear = min((o.min_clearance_m for o in obstacles), default=math.inf)
 
     k = int(np.argmin(pos[:, 2]))

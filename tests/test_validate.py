@@ -105,3 +105,22 @@ def test_report_dict_is_json_with_the_promised_keys():
     assert d["passed"] is True and len(d["max_abs_acc_m_s2"]) == 3
     assert all(math.isfinite(v) for v in d["max_abs_acc_m_s2"])
     assert d["sample_rate_hz"] == pytest.approx(100.0)
+
+
+def test_track_through_a_box_thinner_than_one_sample_step_fails():
+    """A 5 cm wall lies between two 100 Hz samples 0.17 m apart: no sample is inside, yet the track crosses it."""
+    wall = ((40.0, -10.0, 0.0), (40.05, 10.0, 30.0))
+    pos = np.column_stack([np.arange(0.0, 100.0, 0.17) + 0.03, np.zeros(589), np.full(589, 20.0)])
+    assert not np.any((pos[:, 0] >= 40.0) & (pos[:, 0] <= 40.05))   # really no sample in the wall
+    r = validate_flight(scenario(boxes=(wall,)), log_of(pos))
+    assert not r.passed
+    assert any("crosses b0 between the samples" in f for f in r.failures), r.failures
+    assert r.min_clearance_m <= 0.0 and r.obstacles[0].margin_used >= 1.0
+
+
+def test_track_beside_a_thin_box_still_passes():
+    wall = ((40.0, 5.0, 0.0), (40.05, 10.0, 30.0))           # 5 m to the side of the track
+    pos = np.column_stack([np.arange(0.0, 100.0, 0.17) + 0.03, np.zeros(589), np.full(589, 20.0)])
+    r = validate_flight(scenario(boxes=(wall,)), log_of(pos))
+    assert r.passed, r.failures
+    assert r.min_clearance_m == pytest.approx(5.0, abs=0.01)
