@@ -51,7 +51,7 @@ class MissionOptions:
     ``"land"`` (DO_LAND_START → approach waypoint → NAV_LAND at home).
     ``takeoff``: start with NAV_TAKEOFF and a lead-in of ``lead_in_m`` along the start heading that
     brings the aircraft onto the start point, heading and height (climbing first to ``takeoff_alt_m``,
-    default max(start height, 20 m)).
+    default max(start height, 20 m), never above the ceiling).
     ``tolerance_m``: largest allowed distance between a leg and the planned trajectory (default: the
     scenario's safety margin).  ``spacing_s``: largest planned time between waypoints; ``None`` or 0
     means no limit (fewest waypoints: long chords, which SITL tracked worse).
@@ -411,13 +411,19 @@ def _lead_in(scenario: Scenario, o: MissionOptions) -> tuple[np.ndarray, float]:
     vel = np.asarray(scenario.start_vel_m_s, float)
     u = _horizontal_unit(vel, "take-off lead-in")
     slope = vel[2] / float(np.hypot(vel[0], vel[1]))
-    h_to = max(start[2], 20.0) if o.takeoff_alt_m is None else float(o.takeoff_alt_m)
+    ceiling = scenario.planner.ceiling_z_m
+    if o.takeoff_alt_m is None:
+        h_to = max(start[2], 20.0) if ceiling is None else min(max(start[2], 20.0), ceiling)
+    else:
+        h_to = float(o.takeoff_alt_m)
+        if ceiling is not None and h_to > ceiling:
+            raise InputError(f"takeoff_alt_m {h_to:g} m is above the scenario's ceiling_z_m {ceiling:g} m")
     pts = []
     for frac in (1.0, 2.0 / 3.0, 1.0 / 3.0):
         d = o.lead_in_m * frac
         z = start[2] + max(-slope * d, (h_to - start[2]) * frac)
-        if scenario.planner.ceiling_z_m is not None:
-            z = min(z, scenario.planner.ceiling_z_m)
+        if ceiling is not None:
+            z = min(z, ceiling)
         pts.append(start - u * d + np.array([0.0, 0.0, z - start[2]]))
     return np.array(pts), h_to
 

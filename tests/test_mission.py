@@ -248,6 +248,18 @@ def test_takeoff_lead_in_brings_the_aircraft_onto_the_start_heading():
     _assert_legs_clear(build.flown_m, scenario.inflated_obstacles)
 
 
+def test_takeoff_stays_under_the_ceiling():
+    # The default take-off height max(start height, 20 m) used to climb above a lower ceiling.
+    scenario, traj = swerve()
+    low = dataclasses.replace(scenario, planner=dataclasses.replace(scenario.planner, ceiling_z_m=15.0))
+    assert scenario.start_pos_m[2] <= 15.0
+    m = build_mission(low, traj, MissionOptions(takeoff=True))
+    assert m.items[1].command == mi.CMD_NAV_TAKEOFF and m.items[1].z_alt_m == pytest.approx(15.0, abs=0.01)
+    assert max(it.z_alt_m for it in positional_items(m)) <= 15.0 + 0.05  # (ENU up vs. height: Earth's curvature)
+    with pytest.raises(InputError, match="takeoff_alt_m 30 m is above the scenario's ceiling_z_m 15 m"):
+        build_mission(low, traj, MissionOptions(takeoff=True, takeoff_alt_m=30.0))
+
+
 def test_lead_in_through_a_box_is_refused():
     scenario, traj = swerve()
     behind = dataclasses.replace(scenario, obstacles=scenario.obstacles + (Box((-250.0, -5.0, 0.0), (-200.0, 5.0, 40.0)),))

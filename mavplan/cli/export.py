@@ -77,12 +77,17 @@ def options_from_args(args: argparse.Namespace):
     )
     try:
         o.check()
-    except InputError as exc:  # "tolerance_m must be ..." -> "--tolerance-m must be ..."
-        field, _, rest = str(exc).partition(" ")
-        if field in o.__dataclass_fields__:
-            raise InputError(f"--{field.replace('_', '-')} {rest}") from None
-        raise
+    except InputError as exc:
+        raise _as_option_error(exc, o) from None
     return o
+
+
+def _as_option_error(exc: InputError, options) -> InputError:
+    """"tolerance_m must be ..." -> "--tolerance-m must be ...": name the option the user typed."""
+    field, _, rest = str(exc).partition(" ")
+    if field in options.__dataclass_fields__:
+        return InputError(f"--{field.replace('_', '-')} {rest}")
+    return exc
 
 
 def check_mission_outputs(args: argparse.Namespace) -> None:
@@ -106,7 +111,11 @@ def mission_from_args(args: argparse.Namespace, scenario, traj):
     """Build the mission; its notes (e.g. boxes left out of the fence) go to stderr."""
     from mavplan.mission import plan_mission
 
-    build = plan_mission(scenario, traj, options_from_args(args))
+    options = options_from_args(args)
+    try:
+        build = plan_mission(scenario, traj, options)
+    except InputError as exc:  # an option that does not fit this scenario (e.g. a take-off above its ceiling)
+        raise _as_option_error(exc, options) from None
     for note in build.notes:
         print(f"mavplan: note: {note}", file=sys.stderr)
     if not getattr(args, "quiet", False):
