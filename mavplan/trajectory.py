@@ -70,12 +70,15 @@ class Trajectory:
                 if not np.all(np.isfinite(arr)):
                     raise InputError(f"{source}: {name} holds a non-finite value")
             gap = d.get("mip_gap")
+            arrival = d["arrival_step"]
+            if isinstance(arrival, bool) or not isinstance(arrival, int):  # int() would make 1.5 into step 1
+                raise InputError(f"{source}: arrival_step must be a whole step number, got {arrival!r}")
             return cls(
                 t_s=t,
                 pos_m=pos,
                 vel_m_s=vel,
                 acc_m_s2=acc,
-                arrival_step=int(d["arrival_step"]),
+                arrival_step=arrival,
                 dt_s=float(d["dt_s"]),
                 objective=float(d["objective"]),
                 mip_gap=float("nan") if gap is None else float(gap),

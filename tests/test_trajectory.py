@@ -42,3 +42,14 @@ def test_plan_json_errors_name_the_problem(tmp_path):
         load_plan(f)
     with pytest.raises(InputError, match="no such plan file"):
         load_plan(tmp_path / "missing.json")
+
+
+@pytest.mark.parametrize("value", [1.5, "3", True, None])
+def test_arrival_step_must_be_a_whole_step(tmp_path, value):
+    # 1.5 used to be read as step 1 by int(), so the error later blamed a goal 'missed' at step 1
+    doc = json.loads(plan_to_json(load_scenario(MISSIONS / "paper-1.toml"), _straight()))
+    doc["arrival_step"] = value
+    f = tmp_path / "plan.json"
+    f.write_text(json.dumps(doc))
+    with pytest.raises(InputError, match=r"plan.json: arrival_step must be a whole step number"):
+        load_plan(f)
