@@ -645,9 +645,9 @@ def fly_mission(scenario: Scenario, mission: mi.Mission,
     if turbulence not in TURBULENCE_W20_M_S:
         raise InputError(f"turbulence must be one of {', '.join(TURBULENCE_W20_M_S)}, got {turbulence!r}")
     if not (math.isfinite(wind_m_s) and 0.0 <= wind_m_s <= 30.0):
-        raise InputError(f"wind must be within 0–30 m/s, got {wind_m_s}")
+        raise InputError(f"wind (--wind) must be within 0–30 m/s, got {wind_m_s}")
     if not math.isfinite(wind_from_deg):
-        raise InputError(f"wind direction must be finite, got {wind_from_deg}")
+        raise InputError(f"wind direction (--wind-dir-deg) must be finite, got {wind_from_deg}")
     if max_time_s is not None and not (math.isfinite(max_time_s) and max_time_s > 0):
         raise InputError(f"max_time_s must be > 0, got {max_time_s}")
     p = params_from(mission.params if params is None else params)

@@ -143,3 +143,18 @@ def test_scenario_file_is_planned_then_flown(tmp_path, capsys):
     d = json.loads(report.read_text())
     assert d["passed"] and d["params"]["TECS_HDEM_TCONST"] < 3.0  # the mission's own parameters were flown
     assert capsys.readouterr().err == ""
+
+
+def test_bad_parameter_and_wind_messages_name_the_file_and_option(tmp_path, capsys):
+    scen = tmp_path / "box.toml"
+    scen.write_text(SCENARIO_WITH_BOX)
+    wp = tmp_path / "into.waypoints"
+    wp.write_text(write_waypoints(straight_mission(flight_scenario(), [(0, 0, 40), (0, 200, 40)])))
+    bad = tmp_path / "bad.parm"
+    bad.write_text("NAVL1_PERIOD -5\n")
+    assert main(["validate", str(wp), "--scenario", str(scen), "--params", str(bad)]) == 2
+    assert f"{bad}: parameter NAVL1_PERIOD must be > 0" in capsys.readouterr().err
+    assert main(["validate", str(wp), "--scenario", str(scen), "--wind-dir-deg", "nan"]) == 2
+    assert "--wind-dir-deg" in capsys.readouterr().err
+    assert main(["validate", str(wp), "--scenario", str(scen), "--wind", "31"]) == 2
+    assert "--wind" in capsys.readouterr().err

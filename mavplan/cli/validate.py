@@ -99,9 +99,14 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{args.plot}: --plot writes .png, .svg or .pdf")
     params = None
     if args.params:
+        from mavplan.flight import params_from
         from mavplan.formats import read_params
 
         params = read_params(args.params)
+        try:
+            params_from(params)
+        except InputError as exc:
+            raise InputError(f"{args.params}: {exc}") from None
     scenario, mission, traj = _load(args)
     log = fly_mission(scenario, mission, params, wind_m_s=args.wind, wind_from_deg=args.wind_dir_deg,
                       turbulence=args.turbulence, seed=args.seed)
