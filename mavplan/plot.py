@@ -72,6 +72,7 @@ def plot_plan(scenario: Scenario, traj: Trajectory, path: str | Path, dpi: int =
     lo, hi = allp.min(axis=0), allp.max(axis=0)
     if scenario.planner.floor_z_m is not None:
         lo[2] = max(lo[2], scenario.planner.floor_z_m)
+    hi = np.maximum(hi, lo + 1.0)  # a level flight (all z equal) would give a singular axis and a warning
     ax3.set_xlim(lo[0], hi[0])
     ax3.set_ylim(lo[1], hi[1])
     ax3.set_zlim(lo[2], hi[2])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 
+import numpy as np
 import pytest
 
 from mavplan.errors import InputError
@@ -29,3 +30,19 @@ def test_plot_does_not_select_a_gui_backend(paper_plan_of):
 def test_unsupported_suffix_is_input_error(name):
     with pytest.raises(InputError, match="unsupported picture format"):
         image_format(name)
+
+
+def test_level_flight_plots_without_warnings():
+    # all z equal: matplotlib warned "Attempting to set identical low and high zlims" on stderr
+    import warnings
+
+    from synthetic_mission import swerve
+
+    import dataclasses
+
+    scenario, traj = swerve()
+    scenario = dataclasses.replace(scenario, obstacles=())  # no box to give the z axis a height
+    assert float(np.ptp(traj.pos_m[:, 2])) == 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert plot_plan(scenario, traj, "x.png", dpi=40)[:8] == b"\x89PNG\r\n\x1a\n"
