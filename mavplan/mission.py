@@ -762,13 +762,13 @@ def load_checked_plan(path: str | Path) -> tuple[Scenario, Trajectory]:
     ``UnsafePlanError`` naming the file and the first problem.
     """
     from mavplan.trajectory import load_plan
-    from mavplan.verify import verify
+    from mavplan.verify import check
 
     scenario, traj = load_plan(path)
-    rep = verify(scenario, traj)
-    if not rep.ok:
-        more = f" (and {len(rep.problems) - 1} more problems)" if len(rep.problems) > 1 else ""
-        raise UnsafePlanError(f"{path}: plan fails the safety verification: {rep.problems[0]}{more}")
+    try:
+        check(scenario, traj)
+    except UnsafePlanError as exc:
+        raise UnsafePlanError(f"{path}: {exc}") from None
     return scenario, traj
 
 

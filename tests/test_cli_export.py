@@ -132,5 +132,6 @@ def test_an_edited_plan_that_is_no_longer_safe_is_refused(tmp_path, plan_file, c
     code, err = _run(capsys, "export", plan_file, "--waypoints", out, "--quiet")
     assert code == 5, err
     line, = err.strip().splitlines()
-    assert line.startswith(f"mavplan: error: {plan_file}: plan fails the safety verification") and match in line
+    assert line.startswith(f"mavplan: error: {plan_file}: ") and "plan fails the safety verification" in line
+    assert match in line
     assert not out.exists()
