@@ -105,3 +105,33 @@ def test_plan_upload_option_sends_a_planned_mission_with_its_params(paper_plan_o
     assert compare_items(mission.items, v.stored(), seq0_is_home=True).ok
     assert all(abs(v.params[n] - value) < 1e-4 for n, value in mission.params)
     assert f"{len(mission.params)} parameters set and read back" in capsys.readouterr().err
+
+
+def test_download_from_a_px4_vehicle_whose_first_item_is_a_do_command(tmp_path, capsys):
+    """PX4 holds no home row: its seq 0 may be DO_CHANGE_SPEED at 0,0.  The download must still write the
+    file (home row from the first waypoint) and reading it as PX4 must give back exactly what is on board."""
+    from mavplan.formats import read_mission
+    from mavplan.items import MissionItem
+
+    px4 = sample_mission(12, seed=3)
+    speed = MissionItem(0, 178, 2, param2=13.0, param3=-1.0)
+    held = [speed] + [replace(it, seq=i + 1) for i, it in enumerate(px4.items[1:])]
+    with FakeVehicle.udp(replace(QUICK, autopilot=12)) as v:
+        with v.lock:
+            v.mission = list(held)
+        out = tmp_path / "px4.waypoints"
+        assert main(["download", "--from", v.url, "--out", str(out), *FAST]) == 0
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "holds no home row" in err
+    back = read_mission(out, "px4")
+    assert back.autopilot == "px4"
+    assert compare_items(tuple(held), back.items, seq0_is_home=False).ok
+
+
+def test_download_from_an_ardupilot_without_home_says_so(tmp_path, capsys):
+    with FakeVehicle.udp(replace(QUICK, home_lat_e7=0, home_lon_e7=0), mission=sample_mission(5).items) as v:
+        out = tmp_path / "nohome.waypoints"
+        assert main(["download", "--from", v.url, "--out", str(out), *FAST]) == 6
+    err = capsys.readouterr().err
+    assert "no home position yet" in err and "Traceback" not in err
+    assert not out.exists()

@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from mavplan.errors import InputError, LinkError, MissionMismatchError
-from mavplan.items import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, Mission, MissionItem
+from mavplan.items import (FRAME_CANONICAL, FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT, MISSION_TYPE_FENCE,
+                           MISSION_TYPE_MISSION, Mission, MissionItem)
 from mavplan.link.connection import VehicleLink
 from mavplan.link.mission_protocol import (Progress, Timeouts, TransferFailed, clear_items, download_items,
                                            type_name, upload_items, with_attempts)
@@ -142,10 +143,26 @@ def download_mission(link: VehicleLink, timeouts: Timeouts = Timeouts(), *, fenc
         except LinkError as exc:  # e.g. UNSUPPORTED: a vehicle without fences
             if log:
                 log(f"no fence read: {exc}")
-    home = items[0] if items else None
-    return Mission(items=items,
-                   home_lat_deg=home.lat_deg if home else 0.0, home_lon_deg=home.lon_deg if home else 0.0,
-                   home_alt_amsl_m=float(home.z_alt_m) if home else 0.0,
+    home_lat, home_lon, home_alt = 0.0, 0.0, 0.0
+    if link.is_ardupilot and items:
+        if items[0].x_lat_e7 == 0 and items[0].y_lon_e7 == 0:
+            raise LinkError(f"download mission: the vehicle's home row (seq 0) is at lat/lon 0,0: it has no home "
+                            f"position yet (no GPS fix?); {len(items)} items read, nothing written")
+        home_lat, home_lon, home_alt = items[0].lat_deg, items[0].lon_deg, float(items[0].z_alt_m)
+    elif items:
+        # PX4 keeps no home row in its mission: the file's home row is only a reference (PX4 and QGC do
+        # not upload it), taken from the first item with a position, at that item's altitude.
+        first = next((it for it in items if (it.x_lat_e7, it.y_lon_e7) != (0, 0)
+                      and FRAME_CANONICAL.get(it.frame, it.frame) in (FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT)),
+                     None)
+        if first is None:
+            raise LinkError(f"download mission: none of the {len(items)} items on board has a position to "
+                            f"write as the .waypoints home row; nothing written")
+        home_lat, home_lon, home_alt = first.lat_deg, first.lon_deg, float(first.z_alt_m)
+        if log:
+            log("the vehicle is not ArduPilot and holds no home row: the file's home row (seq 0, not uploaded "
+                "for PX4) is the first waypoint's position and altitude, not the vehicle's home")
+    return Mission(items=items, home_lat_deg=home_lat, home_lon_deg=home_lon, home_alt_amsl_m=home_alt,
                    autopilot="ardupilot" if link.is_ardupilot else "px4", fence=fence_items)
 
 
