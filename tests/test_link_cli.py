@@ -135,3 +135,13 @@ def test_download_from_an_ardupilot_without_home_says_so(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "no home position yet" in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_downloaded_file_shows_the_values_uploaded_not_their_float32_widening(tmp_path, wp_file, capsys):
+    with FakeVehicle.udp(QUICK) as v:
+        assert main(["upload", str(wp_file), "--to", v.url, *FAST, "--quiet"]) == 0
+        out = tmp_path / "onboard.waypoints"
+        assert main(["download", "--from", v.url, "--out", str(out), *FAST, "--quiet"]) == 0
+    sent = wp_file.read_text().splitlines()[2:]     # after the header and ArduPilot's home row
+    back = out.read_text().splitlines()[2:]
+    assert back == sent      # e.g. 101.37000000, not 101.37000274658203

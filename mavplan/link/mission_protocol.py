@@ -126,9 +126,19 @@ def item_from_message(msg: Any) -> MissionItem:
     else:
         x, y = int(msg.x), int(msg.y)
     return MissionItem(seq=msg.seq, command=msg.command, frame=msg.frame, current=msg.current,
-                       autocontinue=msg.autocontinue, param1=msg.param1, param2=msg.param2, param3=msg.param3,
-                       param4=msg.param4, x_lat_e7=x, y_lon_e7=y, z_alt_m=msg.z,
-                       mission_type=getattr(msg, "mission_type", 0))
+                       autocontinue=msg.autocontinue, param1=_shortest(msg.param1), param2=_shortest(msg.param2),
+                       param3=_shortest(msg.param3), param4=_shortest(msg.param4), x_lat_e7=x, y_lon_e7=y,
+                       z_alt_m=_shortest(msg.z), mission_type=getattr(msg, "mission_type", 0))
+
+
+def _shortest(x: float) -> float:
+    """The float32 ``x`` the wire carried as the shortest decimal that packs to the same float32
+    (6.392, not 6.392000198364258), so a downloaded file shows the values that were uploaded."""
+    import numpy as np
+
+    if not math.isfinite(x):
+        return float(x)
+    return float(np.format_float_positional(np.float32(x), unique=True, trim="-"))
 
 
 def _mtype(msg: Any) -> int:
