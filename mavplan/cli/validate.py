@@ -68,13 +68,12 @@ def _load(args: argparse.Namespace) -> tuple[Any, Any, Any]:
         traj = plan(scenario, time_limit_s=args.time_limit, quiet=True)
         return scenario, build_mission(scenario, traj), traj
     if suffix == ".json":
-        from mavplan.mission import mission_from_plan_file
-        from mavplan.trajectory import load_plan
+        from mavplan.mission import build_mission, load_checked_plan
 
-        scenario, traj = load_plan(path)
-        if args.scenario:
-            scenario = load_scenario(args.scenario)
-        return scenario, mission_from_plan_file(path), traj
+        planned_for, traj = load_checked_plan(path)
+        mission = build_mission(planned_for, traj)
+        scenario = load_scenario(args.scenario) if args.scenario else planned_for
+        return scenario, mission, traj
     if not args.scenario:
         raise InputError(f"{path}: a mission file needs --scenario S.toml (the boxes, start and goal it flies)")
     from mavplan.formats import read_mission
