@@ -39,11 +39,13 @@ class UploadReport:
 
 
 def read_back(link: VehicleLink, items: tuple[MissionItem, ...], mission_type: int, timeouts: Timeouts,
-              progress: Progress | None = None, log: Log | None = None) -> Comparison:
-    """Download ``mission_type`` and compare it with ``items``."""
+              progress: Progress | None = None, log: Log | None = None
+              ) -> tuple[tuple[MissionItem, ...], Comparison]:
+    """Download ``mission_type``; return what is on board and its comparison with ``items``."""
     onboard = with_attempts(lambda: download_items(link, mission_type, timeouts, progress), timeouts, log)
-    return compare_items(items, onboard, seq0_is_home=(link.is_ardupilot and mission_type == MISSION_TYPE_MISSION),
-                         what=type_name(mission_type))
+    cmp = compare_items(items, onboard, seq0_is_home=(link.is_ardupilot and mission_type == MISSION_TYPE_MISSION),
+                        what=type_name(mission_type))
+    return tuple(onboard), cmp
 
 
 def _after_failure(link: VehicleLink, items: tuple[MissionItem, ...], mission_type: int, exc: LinkError,
@@ -51,7 +53,7 @@ def _after_failure(link: VehicleLink, items: tuple[MissionItem, ...], mission_ty
     """The error to raise after a failed upload, saying what the vehicle holds now."""
     quick = Timeouts(timeouts.default_s, timeouts.item_s, timeouts.retries, 1)
     try:
-        cmp = read_back(link, items, mission_type, quick)
+        _, cmp = read_back(link, items, mission_type, quick)
     except LinkError as exc2:
         return LinkError(f"{exc}; then reading back failed too ({exc2}): what the vehicle holds is UNKNOWN and "
                          f"may be a mixed old/new {type_name(mission_type)} — check it before flying")
@@ -100,17 +102,15 @@ def upload_mission(link: VehicleLink, mission: Mission, timeouts: Timeouts = Tim
             notes.append(f"{name}: the vehicle requested every item but its final MISSION_ACK never arrived; "
                          f"the read-back decides")
         try:
-            onboard = with_attempts(lambda: download_items(link, mission_type, timeouts, progress), timeouts, log)
+            onboard, cmp = read_back(link, items, mission_type, timeouts, progress, log)
         except LinkError as exc:
             raise LinkError(f"{name} uploaded{' and acknowledged' if outcome.acked else ''}, but reading it back "
                             f"failed: {exc} — not verified") from None
-        seq0_home = link.is_ardupilot and mission_type == MISSION_TYPE_MISSION
-        cmp = compare_items(items, onboard, seq0_home, name)
         if not cmp.ok:
             said = "acknowledged it" if outcome.acked else "requested every item"
             raise MissionMismatchError(f"{name} read-back does not match although the vehicle {said}: "
                                        f"{cmp.describe()}")
-        if seq0_home and onboard:
+        if link.is_ardupilot and mission_type == MISSION_TYPE_MISSION and onboard:
             home = (onboard[0].x_lat_e7, onboard[0].y_lon_e7, onboard[0].z_alt_m)
         verified[name] = len(items)
     outcomes: tuple[ParamOutcome, ...] = ()
