@@ -5,7 +5,7 @@
 Per scenario and per (spacing_s, tolerance_m): plan waypoints, mission items, the deviation bound and the
 deviation measured on the continuous trajectory (sampled 20× per step), the smallest distance from a leg
 to a real box, the fitted WP_RADIUS / NAVL1_PERIOD, and the median build time of N runs.  With ``--fly``
-each mission is also flown in JSBSim (``mavplan.flight``) with its own parameters and judged by
+each mission is also flown in JSBSim (``mavplan.flight.fly``) with its own parameters and judged by
 ``mavplan.validate``: the flown minimum clearance shows what the spacing does to the tracking.
 """
 
@@ -33,9 +33,9 @@ def main() -> int:
     from synthetic_mission import dense_trajectory, distance_to_polyline
 
     from mavplan.errors import MavplanError
-    from mavplan.mission import MissionOptions, plan_mission
-    from mavplan.scenario import load_scenario
-    from mavplan.solve import plan
+    from mavplan.mission.build import MissionOptions, plan_mission
+    from mavplan.core.scenario import load_scenario
+    from mavplan.plan.solve import plan
 
     for n in (int(s) for s in a.scenarios.split(",")):
         sc = load_scenario(ROOT / "missions" / f"paper-{n}.toml")
@@ -60,7 +60,7 @@ def main() -> int:
                     f"{1000 * statistics.median(times):8.1f}")
             if a.fly:
                 try:
-                    from mavplan.flight import fly_mission
+                    from mavplan.flight.fly import fly_mission
                     from mavplan.validate import validate_flight
 
                     r = validate_flight(sc, fly_mission(sc, b.mission, None))

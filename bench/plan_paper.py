@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT))
 
 def one_run(scenario, formulation: str, time_limit_s: float) -> dict:
     from mavplan.errors import MavplanError
-    from mavplan.solve import plan
+    from mavplan.plan.solve import plan
 
     info: dict = {}
     t0 = time.monotonic()
@@ -59,8 +59,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--formulations", nargs="+", default=["mavplan", "paper"], choices=["mavplan", "paper"])
     args = ap.parse_args(argv)
 
-    from mavplan.scenario import load_scenario
-    from mavplan.solve import THREADS
+    from mavplan.core.scenario import load_scenario
+    from mavplan.plan.solve import THREADS
 
     print(f"HiGHS threads = {THREADS}, time limit {args.time_limit:g} s, median of {args.runs} run(s)")
     head = (f"{'scenario':9} {'formulation':11} {'N':>4} {'vars':>6} {'bins':>5} {'rows':>5} {'nodes':>6} "

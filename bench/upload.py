@@ -36,8 +36,8 @@ def run_once(kind: str, seed: int, retries: int = 5) -> dict:
     """One upload + verify of the 200-item mission; ``kind`` picks the vehicle timing and the link."""
     from mavplan.errors import LinkError
     from mavplan.link import Timeouts, connect, upload_mission
-    from mavplan.link.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
-    from mavplan.link.fault_proxy import FaultProxy
+    from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
+    from mavplan.link.testing.fault_proxy import FaultProxy
 
     mission = sample_mission(N_ITEMS, seed=seed)
     old = sample_mission(N_ITEMS, seed=seed + 100000, alt_m=300.0)
@@ -87,7 +87,7 @@ def _fake_times(vehicle_factory, mission, repeats: int) -> list[float]:
 def clean_times(repeats: int = 7) -> tuple[list[float], list[float], list[float]]:
     """Upload + verify durations on a clean loopback link: (fake ArduPilot over UDP, over TCP, MAVSDK)."""
     from mavplan.link import Timeouts, connect, upload_mission
-    from mavplan.link.fake_vehicle import FakeVehicle, sample_mission
+    from mavplan.link.testing.fake_vehicle import FakeVehicle, sample_mission
     from mavplan.link.transport import free_port
 
     mission = sample_mission(N_ITEMS)

@@ -28,10 +28,10 @@ def main() -> int:
     a = ap.parse_args()
 
     from mavplan.errors import EnvelopeError
-    from mavplan.flight import fly_mission
-    from mavplan.mission import build_mission
-    from mavplan.scenario import load_scenario
-    from mavplan.solve import plan
+    from mavplan.flight.fly import fly_mission
+    from mavplan.mission.build import build_mission
+    from mavplan.core.scenario import load_scenario
+    from mavplan.plan.solve import plan
     from mavplan.validate import validate_flight
 
     for n in (int(s) for s in a.scenarios.split(",")):

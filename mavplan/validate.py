@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from mavplan.geometry import points_signed_distance
-from mavplan.scenario import Scenario
+from mavplan.core.geometry import points_signed_distance
+from mavplan.core.scenario import Scenario
 
 ACC_TOLERANCE = 1.25
 ACC_PERCENTILE = 99.0
@@ -146,7 +146,7 @@ def _crossing_between_samples(pos: np.ndarray, sd: np.ndarray, box: Any) -> int 
     neither sample is inside it (a box thinner than the distance flown in one sample step), else None.
     ``sd`` (M,): the samples' signed distances to the box; only pieces longer than their ends' distance
     can reach it, so only those are tested exactly."""
-    from mavplan.geometry import segment_intersects_box
+    from mavplan.core.geometry import segment_intersects_box
 
     if len(pos) < 2:
         return None
@@ -161,12 +161,12 @@ def _crossing_between_samples(pos: np.ndarray, sd: np.ndarray, box: Any) -> int 
 def validate_flight(scenario: Scenario, log: Any, *, acc_tolerance: float = ACC_TOLERANCE,
                     acc_window_s: float | None = None, stall_speed_m_s: float | None = None,
                     strict_acc: bool = False) -> ValidationReport:
-    """Judge the flown track ``log`` (a ``mavplan.flight.FlightLog``) against ``scenario``.
+    """Judge the flown track ``log`` (a ``mavplan.flight.fly.FlightLog``) against ``scenario``.
 
     ``acc_window_s``: the differentiation window (default the plan's step T).  ``strict_acc``: an
     acceleration beyond ``acc_tolerance`` × a_max (p99, per axis) fails the verdict instead of warning.
     """
-    from mavplan.flight import STALL_SPEED_M_S
+    from mavplan.flight.fly import STALL_SPEED_M_S
 
     stall = STALL_SPEED_M_S if stall_speed_m_s is None else stall_speed_m_s
     window = scenario.planner.dt_s if acc_window_s is None else acc_window_s

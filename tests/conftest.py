@@ -13,8 +13,8 @@ MISSIONS = ROOT / "missions"
 
 @functools.lru_cache(maxsize=None)
 def _paper(n: int):
-    from mavplan.scenario import load_scenario
-    from mavplan.solve import plan
+    from mavplan.core.scenario import load_scenario
+    from mavplan.plan.solve import plan
 
     scenario = load_scenario(MISSIONS / f"paper-{n}.toml")
     return scenario, plan(scenario, time_limit_s=60.0, quiet=True)

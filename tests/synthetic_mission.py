@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mavplan.scenario import Box, Origin, Planner, Scenario, Vehicle
-from mavplan.trajectory import Trajectory
+from mavplan.core.scenario import Box, Origin, Planner, Scenario, Vehicle
+from mavplan.core.trajectory import Trajectory
 
 ORIGIN = Origin(-35.363261, 149.165230, 584.0)  # ArduPilot SITL's CMAC home
 

@@ -7,10 +7,10 @@ import json
 
 import pytest
 
-from mavplan import formats
+from mavplan.io import formats
 from mavplan.cli import main
-from mavplan.scenario import Box
-from mavplan.trajectory import plan_to_json
+from mavplan.core.scenario import Box
+from mavplan.core.trajectory import plan_to_json
 
 from conftest import MISSIONS
 from synthetic_mission import swerve
@@ -103,12 +103,12 @@ def test_fence_note_names_the_box_left_out(tmp_path, capsys):
 
 
 def test_plan_refuses_an_existing_mission_output_before_solving(tmp_path, capsys, monkeypatch):
-    import mavplan.solve
+    import mavplan.plan.solve
 
     def no_solve(*a, **k):
         raise AssertionError("solved although the output was refused")
 
-    monkeypatch.setattr(mavplan.solve, "plan", no_solve)
+    monkeypatch.setattr(mavplan.plan.solve, "plan", no_solve)
     out = tmp_path / "m.waypoints"
     out.write_text("keep\n")
     code, err = _run(capsys, "plan", MISSIONS / "paper-1.toml", "--waypoints", out)

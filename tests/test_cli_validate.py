@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from mavplan.cli import main
-from mavplan.formats import write_waypoints
-from mavplan.trajectory import plan_to_json
+from mavplan.io.formats import write_waypoints
+from mavplan.core.trajectory import plan_to_json
 
 from test_flight import mission as straight_mission  # noqa: E402  (tests/ is on sys.path under pytest)
 from test_flight import scenario as flight_scenario

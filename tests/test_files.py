@@ -5,7 +5,7 @@ import os
 import pytest
 
 from mavplan.errors import InputError
-from mavplan.files import check_writable, write_atomic
+from mavplan.core.files import check_writable, write_atomic
 
 
 def test_refuses_existing_file_without_force(tmp_path):

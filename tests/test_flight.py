@@ -7,12 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from mavplan import items as mi
+from mavplan.mission import items as mi
 from mavplan.errors import EnvelopeError, InputError
-from mavplan.flight import ArduPlaneParams, dryden_gusts, fly_mission, params_from
-from mavplan.formats import home_item
-from mavplan.geodesy import deg_to_e7, enu_to_geodetic
-from mavplan.scenario import scenario_from_dict
+from mavplan.flight.fly import ArduPlaneParams, dryden_gusts, fly_mission, params_from
+from mavplan.io.formats import home_item
+from mavplan.core.geodesy import deg_to_e7, enu_to_geodetic
+from mavplan.core.scenario import scenario_from_dict
 
 ORIGIN = {"lat_deg": -35.363261, "lon_deg": 149.165230, "alt_amsl_m": 584.0}
 

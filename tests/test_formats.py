@@ -8,12 +8,12 @@ import json
 import numpy as np
 import pytest
 
-from mavplan import formats
-from mavplan import items as mi
+from mavplan.io import formats
+from mavplan.mission import items as mi
 from mavplan.errors import InputError
-from mavplan.geodesy import geodetic_to_enu
-from mavplan.mission import MissionOptions, build_mission, plan_mission
-from mavplan.scenario import Box
+from mavplan.core.geodesy import geodetic_to_enu
+from mavplan.mission.build import MissionOptions, build_mission, plan_mission
+from mavplan.core.scenario import Box
 
 from synthetic_mission import swerve
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from mavplan.errors import InputError
-from mavplan.geodesy import deg_to_e7, enu_to_geodetic, geodetic_to_enu
-from mavplan.mission import build_mission, mission_enu, positional_items, select_waypoints
-from mavplan.scenario import Origin
+from mavplan.core.geodesy import deg_to_e7, enu_to_geodetic, geodetic_to_enu
+from mavplan.mission.build import build_mission, mission_enu, positional_items, select_waypoints
+from mavplan.core.scenario import Origin
 
 from synthetic_mission import ORIGIN, swerve
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mavplan.geometry import (
+from mavplan.core.geometry import (
     arc_intersects_box,
     points_distance,
     points_inside,
@@ -11,7 +11,7 @@ from mavplan.geometry import (
     segment_distance,
     segment_intersects_box,
 )
-from mavplan.scenario import Box
+from mavplan.core.scenario import Box
 
 BOX = Box((0.0, 0.0, 0.0), (1.0, 2.0, 3.0))
 

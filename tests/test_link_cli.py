@@ -7,8 +7,8 @@ from dataclasses import replace
 import pytest
 
 from mavplan.cli import main
-from mavplan.formats import read_waypoints, write_waypoints
-from mavplan.link.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
+from mavplan.io.formats import read_waypoints, write_waypoints
+from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
 from mavplan.link.verify import compare_items
 
 QUICK = FakeVehicleConfig(request_interval_s=0.05, cancel_after_s=1.0, heartbeat_interval_s=0.2)
@@ -94,7 +94,7 @@ def test_plan_upload_option_sends_a_planned_mission_with_its_params(paper_plan_o
     """``mavplan plan ... --upload URL --set-params``: the path cli/plan.py takes after solving."""
     from mavplan.cli import build_parser
     from mavplan.cli.upload import upload_from_args
-    from mavplan.mission import build_mission
+    from mavplan.mission.build import build_mission
 
     scenario, traj = paper_plan_of(1)
     mission = build_mission(scenario, traj)
@@ -110,8 +110,8 @@ def test_plan_upload_option_sends_a_planned_mission_with_its_params(paper_plan_o
 def test_download_from_a_px4_vehicle_whose_first_item_is_a_do_command(tmp_path, capsys):
     """PX4 holds no home row: its seq 0 may be DO_CHANGE_SPEED at 0,0.  The download must still write the
     file (home row from the first waypoint) and reading it as PX4 must give back exactly what is on board."""
-    from mavplan.formats import read_mission
-    from mavplan.items import MissionItem
+    from mavplan.io.formats import read_mission
+    from mavplan.mission.items import MissionItem
 
     px4 = sample_mission(12, seed=3)
     speed = MissionItem(0, 178, 2, param2=13.0, param3=-1.0)

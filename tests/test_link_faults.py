@@ -11,7 +11,7 @@ import pytest
 
 from mavplan.errors import LinkError, MissionMismatchError
 from mavplan.link import Timeouts, connect, upload_mission
-from mavplan.link.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
+from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
 from mavplan.link.mission_protocol import MISSION_RESULTS
 from mavplan.link.verify import compare_items
 

@@ -12,7 +12,7 @@ import threading
 import pytest
 
 from mavplan.link import Timeouts, connect, download_mission, upload_mission
-from mavplan.link.fake_vehicle import sample_mission
+from mavplan.link.testing.fake_vehicle import sample_mission
 from mavplan.link.transport import free_port
 
 import mavsdk  # the test extra installs it; a missing mavsdk is a failure, not a skip

@@ -11,10 +11,10 @@ from dataclasses import replace
 import pytest
 
 from mavplan.errors import MissionMismatchError
-from mavplan.items import FRAME_GLOBAL_RELATIVE_ALT, MISSION_TYPE_FENCE
+from mavplan.mission.items import FRAME_GLOBAL_RELATIVE_ALT, MISSION_TYPE_FENCE
 from mavplan.link import Timeouts, clear_mission, connect, download_mission, upload_mission
-from mavplan.link.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
-from mavplan.link.fault_proxy import FaultProxy
+from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
+from mavplan.link.testing.fault_proxy import FaultProxy
 from mavplan.link.transport import memory_pair
 from mavplan.link.verify import compare_items
 

@@ -11,7 +11,7 @@ import pytest
 
 from mavplan.errors import InputError, LinkError
 from mavplan.link import Timeouts, connect, upload_mission
-from mavplan.link.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
+from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
 from mavplan.link.transport import Endpoint, FdTransport, free_port, open_transport, parse_url
 from mavplan.link.verify import compare_items
 

@@ -7,7 +7,7 @@ from dataclasses import replace
 import pytest
 
 from mavplan.errors import InputError
-from mavplan.items import MissionItem
+from mavplan.mission.items import MissionItem
 from mavplan.link.connection import load_signing_key
 from mavplan.link.verify import compare_items, item_differences
 

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mavplan import milp
-from mavplan.scenario import load_scenario
+from mavplan.plan import model as milp
+from mavplan.core.scenario import load_scenario
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 

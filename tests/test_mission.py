@@ -8,13 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from mavplan import items as mi
+from mavplan.mission import items as mi
 from mavplan.errors import InputError, UnsafePlanError
-from mavplan.geometry import points_inside, segment_intersects_box
-from mavplan.mission import (MissionOptions, _corner_detour, build_mission, mission_enu, mission_from_plan_file,
+from mavplan.core.geometry import points_inside, segment_intersects_box
+from mavplan.mission.build import (MissionOptions, _corner_detour, build_mission, mission_enu, mission_from_plan_file,
                              plan_mission, positional_items, select_waypoints)
-from mavplan.scenario import Box, Origin
-from mavplan.trajectory import plan_to_json
+from mavplan.core.scenario import Box, Origin
+from mavplan.core.trajectory import plan_to_json
 
 from synthetic_mission import dense_trajectory, distance_to_polyline, integrate, swerve
 
@@ -382,9 +382,9 @@ def test_corner_waypoint_too_close_to_turn_at_is_flown_in_order_without_a_loop_a
     # a 14° climb with TECS_PITCH_MAX 15° ran ~8 m low into obstacles[1].
     from pathlib import Path
 
-    from mavplan.flight import fly_mission
-    from mavplan.scenario import load_scenario
-    from mavplan.solve import plan
+    from mavplan.flight.fly import fly_mission
+    from mavplan.core.scenario import load_scenario
+    from mavplan.plan.solve import plan
     from mavplan.validate import validate_flight
 
     scenario = load_scenario(Path(__file__).parent / "data" / "city-corner.toml")

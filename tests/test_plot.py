@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from mavplan.errors import InputError
-from mavplan.plot import image_format, plot_plan
+from mavplan.plot.plan_plot import image_format, plot_plan
 
 
 def test_png_svg_pdf_by_suffix(paper_plan_of):

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from mavplan.errors import InputError
-from mavplan.scenario import load_scenario, scenario_from_dict
+from mavplan.core.scenario import load_scenario, scenario_from_dict
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 VELOCITIES = {1: (17.0, 2.0, 2.0), 2: (6.0, 15.0, 2.0), 3: (6.0, 2.0, 14.0)}

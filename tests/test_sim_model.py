@@ -7,7 +7,7 @@ import math
 import pytest
 
 from mavplan.errors import EnvelopeError
-from mavplan.flight import FT, STALL_SPEED_M_S, aircraft_root, load_model, trim
+from mavplan.flight.fly import FT, STALL_SPEED_M_S, aircraft_root, load_model, trim
 
 
 @pytest.mark.parametrize("airspeed_m_s", [10.0, 12.0, 15.0, 17.0, 22.0, 28.0, 36.0])

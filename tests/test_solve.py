@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mavplan import verify
+from mavplan.plan import verify
 from mavplan.errors import InfeasibleError, NoSolutionError
-from mavplan.scenario import load_scenario, scenario_from_dict
-from mavplan.solve import plan
+from mavplan.core.scenario import load_scenario, scenario_from_dict
+from mavplan.plan.solve import plan
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 
@@ -83,8 +83,9 @@ def small_scenario(seed: int) -> dict:
 def test_search_matches_highs_on_the_literal_model(seed):
     # The exact search and HiGHS on the paper's literal MILP solve the same problem (steps outside the
     # inflated boxes, no inter-sample rows): they must agree on the optimum (N = 20, where HiGHS can prove it).
-    from mavplan import branch, milp
-    from mavplan.solve import reachability_check, run_highs
+    from mavplan.plan import search as branch
+    from mavplan.plan import model as milp
+    from mavplan.plan.solve import reachability_check, run_highs
 
     s = scenario_from_dict(small_scenario(seed))
     ours = branch.search(s, reachability_check(s), 60.0)
@@ -170,7 +171,7 @@ def test_eq5_prediction_into_a_box_is_infeasible_before_solving():
 def test_fallback_to_highs_milp_reaches_the_same_optimum(monkeypatch):
     # when the search has no plan by FALLBACK_FRACTION of the time limit, HiGHS's MILP on the tightened model
     # takes over; it solves the same problem
-    from mavplan import solve
+    from mavplan.plan import solve
 
     d = small_scenario(4)
     d["planner"]["safety_margin_m"] = 6.0  # wide enough at dt = 1 s that no chord cuts a box

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from mavplan.errors import InputError
-from mavplan.scenario import load_scenario
-from mavplan.trajectory import Trajectory, load_plan, plan_to_json
+from mavplan.core.scenario import load_scenario
+from mavplan.core.trajectory import Trajectory, load_plan, plan_to_json
 
 from conftest import MISSIONS
 

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from mavplan.flight import ArduPlaneParams, FlightLog
-from mavplan.scenario import scenario_from_dict
+from mavplan.flight.fly import ArduPlaneParams, FlightLog
+from mavplan.core.scenario import scenario_from_dict
 from mavplan.validate import path_accelerations, validate_flight
 
 

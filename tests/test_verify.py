@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mavplan import verify
+from mavplan.plan import verify
 from mavplan.errors import UnsafePlanError
-from mavplan.scenario import scenario_from_dict
-from mavplan.trajectory import Trajectory
+from mavplan.core.scenario import scenario_from_dict
+from mavplan.core.trajectory import Trajectory
 
 
 def scenario(start, vel, goal, *, dt=1.0, n=1, margin=0.0, a_max=2.0, floor=0.0):
@@ -25,7 +25,7 @@ def scenario(start, vel, goal, *, dt=1.0, n=1, margin=0.0, a_max=2.0, floor=0.0)
 
 def trajectory(s, acc, arrival=None):
     """Integrate the double integrator from the scenario's start under acc (N, 3)."""
-    from mavplan.solve import integrate
+    from mavplan.plan.solve import integrate
 
     acc = np.asarray(acc, float)
     pos, vel = integrate(s, acc)

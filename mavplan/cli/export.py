@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from mavplan.errors import InputError
-from mavplan.files import check_writable, write_atomic
+from mavplan.core.files import check_writable, write_atomic
 
 OUTPUTS = ("waypoints", "plan", "geojson", "params")
 
@@ -67,7 +67,7 @@ def add_mission_arguments(p: argparse.ArgumentParser) -> None:
 
 def options_from_args(args: argparse.Namespace):
     """The ``MissionOptions`` the command line asks for (checked: raises ``InputError``)."""
-    from mavplan.mission import MissionOptions
+    from mavplan.mission.build import MissionOptions
 
     o = MissionOptions(
         autopilot=args.autopilot, end=args.end, takeoff=args.takeoff, lead_in_m=args.lead_in_m,
@@ -109,7 +109,7 @@ def wants_mission(args: argparse.Namespace) -> bool:
 
 def mission_from_args(args: argparse.Namespace, scenario, traj):
     """Build the mission; its notes (e.g. boxes left out of the fence) go to stderr."""
-    from mavplan.mission import plan_mission
+    from mavplan.mission.build import plan_mission
 
     options = options_from_args(args)
     try:
@@ -128,7 +128,7 @@ def mission_from_args(args: argparse.Namespace, scenario, traj):
 
 def render_mission_outputs(args: argparse.Namespace, mission, scenario, traj) -> dict[str, str]:
     """The text of every mission file asked for, by path (nothing is written)."""
-    from mavplan import formats
+    from mavplan.io import formats
 
     texts: dict[str, str] = {}
     if args.waypoints:
@@ -149,7 +149,7 @@ def write_mission_outputs(args: argparse.Namespace, mission, scenario, traj) -> 
 
 
 def run(args: argparse.Namespace) -> int:
-    from mavplan.mission import load_checked_plan
+    from mavplan.mission.build import load_checked_plan
 
     if not wants_mission(args):
         raise InputError("nothing to write: give at least one of --waypoints, --plan, --geojson, --params")

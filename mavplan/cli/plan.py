@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from mavplan.cli import export, upload
-from mavplan.files import check_writable, write_atomic
+from mavplan.core.files import check_writable, write_atomic
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -29,9 +29,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from mavplan.errors import InputError
-    from mavplan.scenario import load_scenario
-    from mavplan.solve import plan
-    from mavplan.trajectory import plan_to_json
+    from mavplan.core.scenario import load_scenario
+    from mavplan.plan.solve import plan
+    from mavplan.core.trajectory import plan_to_json
 
     if not args.time_limit > 0:
         raise InputError(f"--time-limit must be > 0 s, got {args.time_limit}")
@@ -43,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
         if out:
             check_writable(out, args.force)
     if args.plot:
-        from mavplan.plot import image_format
+        from mavplan.plot.plan_plot import image_format
 
         image_format(args.plot)  # an unsupported picture format is refused before the solve
     export.check_mission_outputs(args)
@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         outputs[args.json] = plan_to_json(scenario, traj)
     if args.plot:
-        from mavplan.plot import plot_plan
+        from mavplan.plot.plan_plot import plot_plan
 
         outputs[args.plot] = plot_plan(scenario, traj, args.plot)
     for path, data in outputs.items():

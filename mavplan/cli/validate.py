@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from mavplan.files import check_writable, write_atomic
+from mavplan.core.files import check_writable, write_atomic
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -52,15 +52,15 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _load(args: argparse.Namespace) -> tuple[Any, Any, Any]:
     """(scenario, mission, trajectory or None) from the command line."""
     from mavplan.errors import InputError
-    from mavplan.scenario import load_scenario
+    from mavplan.core.scenario import load_scenario
 
     path = Path(args.mission)
     suffix = path.suffix.lower()
     if suffix == ".toml":
         if args.scenario:
             raise InputError(f"{path}: is a scenario file already; --scenario is for mission files")
-        from mavplan.mission import build_mission
-        from mavplan.solve import plan
+        from mavplan.mission.build import build_mission
+        from mavplan.plan.solve import plan
 
         if not args.time_limit > 0:
             raise InputError(f"--time-limit must be > 0 s, got {args.time_limit}")
@@ -68,7 +68,7 @@ def _load(args: argparse.Namespace) -> tuple[Any, Any, Any]:
         traj = plan(scenario, time_limit_s=args.time_limit, quiet=True)
         return scenario, build_mission(scenario, traj), traj
     if suffix == ".json":
-        from mavplan.mission import build_mission, load_checked_plan
+        from mavplan.mission.build import build_mission, load_checked_plan
 
         planned_for, traj = load_checked_plan(path)
         mission = build_mission(planned_for, traj)
@@ -76,7 +76,7 @@ def _load(args: argparse.Namespace) -> tuple[Any, Any, Any]:
         return scenario, mission, traj
     if not args.scenario:
         raise InputError(f"{path}: a mission file needs --scenario S.toml (the boxes, start and goal it flies)")
-    from mavplan.formats import read_mission
+    from mavplan.io.formats import read_mission
 
     scenario = load_scenario(args.scenario)
     return scenario, read_mission(path), None
@@ -84,7 +84,7 @@ def _load(args: argparse.Namespace) -> tuple[Any, Any, Any]:
 
 def run(args: argparse.Namespace) -> int:
     from mavplan.errors import InputError, ValidationFailed
-    from mavplan.flight import fly_mission
+    from mavplan.flight.fly import fly_mission
     from mavplan.validate import validate_flight
 
     if not (math.isfinite(args.wind) and args.wind >= 0):
@@ -98,8 +98,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{args.plot}: --plot writes .png, .svg or .pdf")
     params = None
     if args.params:
-        from mavplan.flight import params_from
-        from mavplan.formats import read_params
+        from mavplan.flight.fly import params_from
+        from mavplan.io.formats import read_params
 
         params = read_params(args.params)
         try:
@@ -156,7 +156,7 @@ def plot_flight(scenario: Any, mission: Any, traj: Any, log: Any, report: Any, p
     from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
 
-    from mavplan.mission import mission_enu
+    from mavplan.mission.build import mission_enu
 
     fig = Figure(figsize=(12, 8.5))
     FigureCanvasAgg(fig)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from mavplan.errors import InputError, LinkError
-from mavplan.items import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MISSION_TYPE_RALLY, MissionItem
+from mavplan.mission.items import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MISSION_TYPE_RALLY, MissionItem
 from mavplan.link.connection import VehicleLink
 
 Progress = Callable[[str, int, int], None]

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from mavplan.errors import InputError, LinkError, MissionMismatchError
-from mavplan.items import (FRAME_CANONICAL, FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT, MISSION_TYPE_FENCE,
+from mavplan.mission.items import (FRAME_CANONICAL, FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT, MISSION_TYPE_FENCE,
                            MISSION_TYPE_MISSION, Mission, MissionItem)
 from mavplan.link.connection import VehicleLink
 from mavplan.link.mission_protocol import (Progress, Timeouts, TransferFailed, clear_items, download_items,

@@ -1,7 +1,7 @@
 """Compare what the vehicle holds with what was sent, item by item, and say exactly how they differ.
 
 Equal means: same command; same frame, where the INT and non-INT spellings of a frame are the same frame
-(``mavplan.items.FRAME_CANONICAL``: ArduPilot reads MAV_FRAME_GLOBAL_RELATIVE_ALT_INT back as
+(``mavplan.mission.items.FRAME_CANONICAL``: ArduPilot reads MAV_FRAME_GLOBAL_RELATIVE_ALT_INT back as
 MAV_FRAME_GLOBAL_RELATIVE_ALT); param1..4 equal as the float32 the wire carries (NaN equals NaN); latitude
 and longitude equal in degE7, exactly; altitude within 1 cm (ArduPilot stores centimetres).  ``current``
 and ``autocontinue`` are not compared: ArduPilot does not store them.  When the vehicle is ArduPilot, seq 0
@@ -17,7 +17,7 @@ import math
 import struct
 from dataclasses import dataclass
 
-from mavplan.items import FRAME_CANONICAL, MissionItem
+from mavplan.mission.items import FRAME_CANONICAL, MissionItem
 
 ALT_TOLERANCE_M = 0.01
 

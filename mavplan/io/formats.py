@@ -1,6 +1,6 @@
 """Mission files: ``.waypoints`` (QGC WPL 110), ``.plan`` (QGroundControl JSON), GeoJSON, ArduPilot ``.parm``.
 
-Writers return text (callers write it with ``mavplan.files.write_atomic``); readers take a path and raise
+Writers return text (callers write it with ``mavplan.core.files.write_atomic``); readers take a path and raise
 ``InputError`` naming the file and the line or field.  Reading a file this module wrote gives back the
 same ``Mission``.
 
@@ -20,10 +20,11 @@ import re
 from pathlib import Path
 from typing import Any, Iterable
 
-from mavplan import items as mi
+from mavplan.mission import items as mi
+from mavplan.mission.items import fence_polygon_items, fence_polygons, home_item
 from mavplan.errors import InputError
-from mavplan.files import read_text
-from mavplan.geodesy import deg_to_e7
+from mavplan.core.files import read_text
+from mavplan.core.geodesy import deg_to_e7
 
 WPL_HEADER = "QGC WPL 110"
 _GLOBAL_FRAMES = {0, 3, 5, 6, 10, 11}
@@ -36,42 +37,6 @@ MAV_TYPE_FIXED_WING = 1
 
 
 # --------------------------------------------------------------------------------------- shared items
-
-
-def home_item(lat_deg: float, lon_deg: float, alt_amsl_m: float) -> mi.MissionItem:
-    """ArduPilot's home row (seq 0): NAV_WAYPOINT in MAV_FRAME_GLOBAL, altitude AMSL."""
-    return mi.MissionItem(seq=0, command=mi.CMD_NAV_WAYPOINT, frame=mi.FRAME_GLOBAL,
-                          x_lat_e7=deg_to_e7(lat_deg), y_lon_e7=deg_to_e7(lon_deg), z_alt_m=float(alt_amsl_m))
-
-
-def fence_polygon_items(polygons: Iterable[list[tuple[int, int]]]) -> tuple[mi.MissionItem, ...]:
-    """MISSION_TYPE_FENCE items for exclusion polygons given as lists of (lat_e7, lon_e7) vertices."""
-    out: list[mi.MissionItem] = []
-    for poly in polygons:
-        if len(poly) < 3:
-            raise InputError(f"a fence polygon needs at least 3 vertices, got {len(poly)}")
-        for lat_e7, lon_e7 in poly:
-            out.append(mi.MissionItem(seq=len(out), command=mi.CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
-                                      frame=mi.FRAME_GLOBAL, param1=float(len(poly)), x_lat_e7=int(lat_e7),
-                                      y_lon_e7=int(lon_e7), mission_type=mi.MISSION_TYPE_FENCE))
-    return tuple(out)
-
-
-def fence_polygons(mission: mi.Mission) -> list[list[tuple[int, int]]]:
-    """The exclusion polygons of ``mission.fence`` as lists of (lat_e7, lon_e7)."""
-    polys: list[list[tuple[int, int]]] = []
-    k = 0
-    fence = mission.fence
-    while k < len(fence):
-        item = fence[k]
-        if item.command != mi.CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION:
-            raise InputError(f"fence item {k}: command {item.command} is not an exclusion polygon vertex")
-        n = int(item.param1)
-        if n < 3 or k + n > len(fence):
-            raise InputError(f"fence item {k}: polygon of {item.param1} vertices does not fit the fence")
-        polys.append([(it.x_lat_e7, it.y_lon_e7) for it in fence[k : k + n]])
-        k += n
-    return polys
 
 
 def _fmt(v: float) -> str:
@@ -392,7 +357,7 @@ def read_mission(path: str | Path, autopilot: str | None = None) -> mi.Mission:
     if suffix == ".plan":
         return read_plan(path, autopilot)
     if suffix == ".json":
-        from mavplan.mission import MissionOptions, mission_from_plan_file
+        from mavplan.mission.build import MissionOptions, mission_from_plan_file
 
         return mission_from_plan_file(path, MissionOptions(autopilot=autopilot or "ardupilot"))
     raise InputError(f"{path}: unknown mission file type {path.suffix!r} (expected .waypoints, .plan or .json)")
@@ -408,9 +373,9 @@ def write_geojson(mission: mi.Mission, scenario: Any = None, traj: Any = None) -
     waypoint (seq, command, acceptance radius, height above home), and each obstacle footprint (from
     ``scenario``) with its bottom, top and height in metres above home.
     """
-    from mavplan.geodesy import enu_to_geodetic
-    from mavplan.mission import mission_enu, positional_items
-    from mavplan.scenario import Origin
+    from mavplan.core.geodesy import enu_to_geodetic
+    from mavplan.mission.build import mission_enu, positional_items
+    from mavplan.core.scenario import Origin
 
     origin = scenario.origin if scenario is not None else Origin(mission.home_lat_deg, mission.home_lon_deg,
                                                                  mission.home_alt_amsl_m)

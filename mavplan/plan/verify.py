@@ -4,7 +4,7 @@ Checked, with small numerical tolerances (HiGHS's feasibility tolerance is 1e-6 
 
 - every step is outside every *inflated* box (the MILP's own constraint);
 - between consecutive steps, the straight segment *and* the constant-acceleration arc are outside every
-  *real* box (exact tests of ``mavplan.geometry``);
+  *real* box (exact tests of ``mavplan.core.geometry``);
 - the dynamics (eq. 14) reproduce ``pos_m`` and ``vel_m_s`` from the start state and ``acc_m_s2``;
 - |v_i| ≤ V_max, |a_i| ≤ a_max_i per axis; floor and ceiling at the steps and along the arcs;
 - step ``arrival_step`` is on the goal.
@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mavplan.errors import UnsafePlanError
-from mavplan.geometry import arc_intersects_box, points_inside, segment_intersects_box
-from mavplan.scenario import Scenario
-from mavplan.trajectory import Trajectory
+from mavplan.core.geometry import arc_intersects_box, points_inside, segment_intersects_box
+from mavplan.core.scenario import Scenario
+from mavplan.core.trajectory import Trajectory
 
 POS_TOL_M = 1e-4
 """Tolerance on positions (dynamics residual, goal, faces of the inflated boxes, floor)."""
@@ -61,7 +61,7 @@ def _arc_z_extremes(p0: float, v0: float, a: float, dt: float) -> tuple[tuple[fl
 
 def verify(scenario: Scenario, traj: Trajectory) -> Report:
     """Check ``traj`` against ``scenario``; see the module docstring for what is checked."""
-    from mavplan.milp import initial_state
+    from mavplan.plan.model import initial_state
 
     pl = scenario.planner
     problems: list[str] = []

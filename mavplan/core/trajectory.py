@@ -11,8 +11,8 @@ from typing import Any
 import numpy as np
 
 from mavplan.errors import InputError
-from mavplan.files import read_text
-from mavplan.scenario import Scenario, scenario_from_dict
+from mavplan.core.files import read_text
+from mavplan.core.scenario import Scenario, scenario_from_dict
 
 FORMAT = "mavplan-plan/1"
 

@@ -28,8 +28,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mavplan import milp, reach
-from mavplan.scenario import Scenario
+from mavplan.plan import model as milp
+from mavplan.plan import bounds as reach
+from mavplan.core.scenario import Scenario
 
 TOL_M = 1e-6
 DIVE_EVERY = 25

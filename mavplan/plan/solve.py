@@ -1,11 +1,11 @@
 """Solve a scenario, map the solver's statuses to our results and errors, and return a verified ``Trajectory``.
 
 ``plan(scenario)`` is the one call.  Before solving, ``reachability_check`` refuses a goal that some axis cannot
-reach within the horizon.  The default formulation is the exact search of ``mavplan.branch`` (HiGHS LPs), with
-HiGHS's MILP on the tightened model of ``mavplan.milp`` as its fallback; ``formulation="paper"`` runs HiGHS's MILP
+reach within the horizon.  The default formulation is the exact search of ``mavplan.plan.search`` (HiGHS LPs), with
+HiGHS's MILP on the tightened model of ``mavplan.plan.model`` as its fallback; ``formulation="paper"`` runs HiGHS's MILP
 on the literal model.  HiGHS runs single-threaded (``THREADS = 1``) with its log off; progress (elapsed,
 incumbent, bound, gap) goes to stderr about once a second unless ``quiet``.  HiGHS's model statuses are
-translated in one table, ``STATUS``.  Every returned plan has passed ``mavplan.verify``; a cut between steps adds
+translated in one table, ``STATUS``.  Every returned plan has passed ``mavplan.plan.verify``; a cut between steps adds
 an inter-sample constraint for that (step, box) and the problem is solved again (at most ``MAX_LAZY_ROUNDS``).
 """
 
@@ -19,10 +19,10 @@ from typing import Callable
 
 import numpy as np
 
-from mavplan import milp
+from mavplan.plan import model as milp
 from mavplan.errors import InfeasibleError, MavplanError, NoSolutionError, UnsafePlanError
-from mavplan.scenario import Scenario
-from mavplan.trajectory import Trajectory
+from mavplan.core.scenario import Scenario
+from mavplan.core.trajectory import Trajectory
 
 MIP_REL_GAP = 1e-4
 """Relative gap at which HiGHS stops and calls a solution optimal (0.01 %)."""
@@ -230,14 +230,14 @@ def plan(scenario: Scenario, time_limit_s: float = 60.0, formulation: str = "mav
          *, stats: Callable[[dict], None] | None = None) -> Trajectory:
     """Plan, verify and return the trajectory of ``scenario``.
 
-    ``formulation="mavplan"``: the exact branch and bound of ``mavplan.branch`` (per-axis LP relaxations,
+    ``formulation="mavplan"``: the exact branch and bound of ``mavplan.plan.search`` (per-axis LP relaxations,
     branching on arrival step and box faces), falling back to HiGHS's MILP on the tightened model when it has no
     plan after ``FALLBACK_FRACTION`` of the time; ``"paper"``: the literal MILP solved by HiGHS.
     Raises ``InfeasibleError`` (goal out of reach, or infeasibility proved), ``NoSolutionError`` (no
     feasible point within ``time_limit_s``) or ``UnsafePlanError`` (a plan failed verification).  ``stats``
     receives a dict of model sizes and times (for the benchmark).
     """
-    from mavplan import verify
+    from mavplan.plan import verify
 
     if formulation not in milp.FORMULATIONS:
         raise MavplanError(f"unknown formulation {formulation!r}")
@@ -312,7 +312,7 @@ def _solve_milp(scenario: Scenario, formulation: str, steps: tuple[int, ...], la
 
 def _solve_search(scenario: Scenario, steps: tuple[int, ...], lazy: tuple[frozenset, frozenset], remaining: float,
                   progress: Progress, info: dict, t0: float, time_limit_s: float) -> Trajectory:
-    from mavplan import branch
+    from mavplan.plan import search as branch
 
     n = scenario.planner.n_steps
     started = time.monotonic()

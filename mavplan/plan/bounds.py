@@ -1,4 +1,4 @@
-"""The one-axis LP: the relaxation that ``mavplan.branch`` bounds its nodes with.
+"""The one-axis LP: the relaxation that ``mavplan.plan.search`` bounds its nodes with.
 
 The objective Σ|a| is a sum over the three axes, and without the obstacles each axis is its own small LP:
 the double integrator of that axis, |a_i| ≤ a_max_i, |v_i| ≤ V_max, floor/ceiling for z, and per-step position
@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mavplan import milp
-from mavplan.scenario import Scenario
+from mavplan.plan import model as milp
+from mavplan.core.scenario import Scenario
 
 
 class AxisLP:

@@ -1,9 +1,9 @@
-"""Trajectory → waypoints an autopilot can fly safely → geodetic ``mavplan.items.Mission``.
+"""Trajectory → waypoints an autopilot can fly safely → geodetic ``mavplan.mission.items.Mission``.
 
 The MILP samples the path every ``dt_s`` (3–5 m apart); a fixed-wing autopilot flies *straight legs*
 between waypoints.  ``select_waypoints`` keeps a subset of the samples such that every straight leg
 
-* stays outside every inflated box (``mavplan.geometry.segment_intersects_box``, the exact test),
+* stays outside every inflated box (``mavplan.core.geometry.segment_intersects_box``, the exact test),
 * deviates from the planned trajectory by at most ``tolerance_m`` (default: the safety margin),
 * spans at most ``spacing_s`` of planned time (default 1 s: measured in ArduPlane SITL to track best),
 
@@ -24,12 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-from mavplan import items as mi
+from mavplan.mission import items as mi
 from mavplan.errors import InputError, UnsafePlanError
-from mavplan.geodesy import deg_to_e7, enu_to_geodetic, geodetic_to_enu
-from mavplan.geometry import points_distance, segment_distance, segment_intersects_box
-from mavplan.scenario import Box, Origin, Scenario
-from mavplan.trajectory import Trajectory
+from mavplan.core.geodesy import deg_to_e7, enu_to_geodetic, geodetic_to_enu
+from mavplan.core.geometry import points_distance, segment_distance, segment_intersects_box
+from mavplan.core.scenario import Box, Origin, Scenario
+from mavplan.core.trajectory import Trajectory
 
 G_M_S2 = 9.80665
 AUTOPILOTS = ("ardupilot", "px4")
@@ -37,7 +37,7 @@ END_BEHAVIOURS = ("loiter", "rtl", "land")
 ROUNDING_TOL_M = 0.01
 """Legs of the *rounded* mission (degE7, mm altitudes: ≤ 6 mm) are re-checked with boxes shrunk by this."""
 FACE_TOL_M = 1e-4
-"""A leg this close inside a face still touches it (the planner's solver tolerance; as ``mavplan.verify``)."""
+"""A leg this close inside a face still touches it (the planner's solver tolerance; as ``mavplan.plan.verify``)."""
 L1_DAMPING = 0.75
 """ArduPlane's default NAVL1_DAMPING, which the NAVL1_PERIOD rule assumes (and leaves unchanged)."""
 
@@ -621,7 +621,7 @@ def _home(origin: Origin) -> tuple[float, float, float]:
 
 def plan_mission(scenario: Scenario, traj: Trajectory, options: MissionOptions = MissionOptions()) -> MissionBuild:
     """Build the mission for ``traj`` and report how; see ``MissionOptions``.  Raises InputError/UnsafePlanError."""
-    from mavplan.formats import home_item
+    from mavplan.mission.items import home_item
 
     o = options
     o.check()
@@ -761,8 +761,8 @@ def load_checked_plan(path: str | Path) -> tuple[Scenario, Trajectory]:
     acceleration or an added box must not become a mission.  Raises ``InputError`` (unreadable) or
     ``UnsafePlanError`` naming the file and the first problem.
     """
-    from mavplan.trajectory import load_plan
-    from mavplan.verify import check
+    from mavplan.core.trajectory import load_plan
+    from mavplan.plan.verify import check
 
     scenario, traj = load_plan(path)
     try:
@@ -789,7 +789,7 @@ def fence_items(scenario: Scenario, flown_m: np.ndarray, home_alt_m: float,
     A fence is 2-D: a box whose inflated footprint any flown leg (F, 3) or the loiter circle crosses in
     plan view would be "breached" by the mission itself (it flies over the box), so it is left out.
     """
-    from mavplan.formats import fence_polygon_items
+    from mavplan.mission.items import fence_polygon_items
 
     polygons = []
     left_out = []

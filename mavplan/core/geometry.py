@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mavplan.scenario import Box
+from mavplan.core.scenario import Box
 
 _EPS = 1e-9
 

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from mavplan.errors import InputError
-from mavplan.scenario import Box, Scenario
-from mavplan.trajectory import Trajectory
+from mavplan.core.scenario import Box, Scenario
+from mavplan.core.trajectory import Trajectory
 
 FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
 _AXES = "xyz"

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from mavplan.errors import InputError
-from mavplan.files import read_text
+from mavplan.core.files import read_text
 
 Vec3 = tuple[float, float, float]
 

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import sparse
 
-from mavplan.scenario import Box, Scenario
+from mavplan.core.scenario import Box, Scenario
 
 FACES = ((0, +1), (0, -1), (1, +1), (1, -1), (2, +1), (2, -1))  # (axis, +1: beyond max, -1: below min)
 FORMULATIONS = ("mavplan", "paper")

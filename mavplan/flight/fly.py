@@ -38,9 +38,9 @@ from typing import Iterable, Iterator, Mapping
 
 import numpy as np
 
-from mavplan import items as mi
+from mavplan.mission import items as mi
 from mavplan.errors import EnvelopeError, InputError
-from mavplan.scenario import Scenario
+from mavplan.core.scenario import Scenario
 
 FT = 0.3048
 G = 9.80665
@@ -200,7 +200,7 @@ class _Nav:
 
 def _route(scenario: Scenario, mission: mi.Mission) -> tuple[list[_Nav], tuple[float, ...]]:
     """The mission's positional nav items in order, and the DO_CHANGE_SPEEDs before the first one."""
-    from mavplan.mission import mission_enu, positional_items
+    from mavplan.mission.build import mission_enu, positional_items
 
     pos_items = positional_items(mission)
     if not pos_items:
@@ -640,7 +640,7 @@ def fly_mission(scenario: Scenario, mission: mi.Mission,
     at the airspeed ``v_start - wind``.  ``turbulence``: none, light, moderate or severe (seeded Dryden).
     Raises ``EnvelopeError`` when the start state cannot be trimmed, ``InputError`` for a bad mission/option.
     """
-    from mavplan.geodesy import enu_to_geodetic, geodetic_to_enu
+    from mavplan.core.geodesy import enu_to_geodetic, geodetic_to_enu
 
     if turbulence not in TURBULENCE_W20_M_S:
         raise InputError(f"turbulence must be one of {', '.join(TURBULENCE_W20_M_S)}, got {turbulence!r}")

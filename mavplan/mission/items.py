@@ -7,6 +7,10 @@ This is the common currency of ``mission`` (builds it), ``formats`` (files), ``l
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Iterable
+
+from mavplan.core.geodesy import deg_to_e7
+from mavplan.errors import InputError
 
 # MAV_FRAME
 FRAME_GLOBAL = 0                    # MAV_FRAME_GLOBAL (altitude AMSL), used for ArduPilot's home row
@@ -85,3 +89,39 @@ class Mission:
     autopilot: str = "ardupilot"
     fence: tuple[MissionItem, ...] = field(default_factory=tuple)
     params: tuple[tuple[str, float], ...] = field(default_factory=tuple)
+
+
+def home_item(lat_deg: float, lon_deg: float, alt_amsl_m: float) -> MissionItem:
+    """ArduPilot's home row (seq 0): NAV_WAYPOINT in MAV_FRAME_GLOBAL, altitude AMSL."""
+    return MissionItem(seq=0, command=CMD_NAV_WAYPOINT, frame=FRAME_GLOBAL,
+                          x_lat_e7=deg_to_e7(lat_deg), y_lon_e7=deg_to_e7(lon_deg), z_alt_m=float(alt_amsl_m))
+
+
+def fence_polygon_items(polygons: Iterable[list[tuple[int, int]]]) -> tuple[MissionItem, ...]:
+    """MISSION_TYPE_FENCE items for exclusion polygons given as lists of (lat_e7, lon_e7) vertices."""
+    out: list[MissionItem] = []
+    for poly in polygons:
+        if len(poly) < 3:
+            raise InputError(f"a fence polygon needs at least 3 vertices, got {len(poly)}")
+        for lat_e7, lon_e7 in poly:
+            out.append(MissionItem(seq=len(out), command=CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+                                      frame=FRAME_GLOBAL, param1=float(len(poly)), x_lat_e7=int(lat_e7),
+                                      y_lon_e7=int(lon_e7), mission_type=MISSION_TYPE_FENCE))
+    return tuple(out)
+
+
+def fence_polygons(mission: Mission) -> list[list[tuple[int, int]]]:
+    """The exclusion polygons of ``mission.fence`` as lists of (lat_e7, lon_e7)."""
+    polys: list[list[tuple[int, int]]] = []
+    k = 0
+    fence = mission.fence
+    while k < len(fence):
+        item = fence[k]
+        if item.command != CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION:
+            raise InputError(f"fence item {k}: command {item.command} is not an exclusion polygon vertex")
+        n = int(item.param1)
+        if n < 3 or k + n > len(fence):
+            raise InputError(f"fence item {k}: polygon of {item.param1} vertices does not fit the fence")
+        polys.append([(it.x_lat_e7, it.y_lon_e7) for it in fence[k : k + n]])
+        k += n
+    return polys

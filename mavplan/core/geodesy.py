@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from mavplan.errors import InputError
-from mavplan.scenario import Origin
+from mavplan.core.scenario import Origin
 
 
 def enu_to_geodetic(origin: Origin, enu_m: np.ndarray) -> np.ndarray:

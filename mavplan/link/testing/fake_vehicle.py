@@ -25,7 +25,7 @@ import time
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from mavplan.items import (CMD_NAV_WAYPOINT, FRAME_CANONICAL, FRAME_GLOBAL, MISSION_TYPE_FENCE,
+from mavplan.mission.items import (CMD_NAV_WAYPOINT, FRAME_CANONICAL, FRAME_GLOBAL, MISSION_TYPE_FENCE,
                            MISSION_TYPE_MISSION, Mission, MissionItem)
 from mavplan.link.connection import MavConnection
 from mavplan.link.mission_protocol import item_from_message

@@ -1,0 +1,1 @@
+"""mavplan.plan"""
