@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import functools
+import sys
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSIONS = ROOT / "missions"
+# Test modules live in folders that mirror the package; the shared helpers (this file, synthetic_mission.py)
+# are imported by name from tests/.
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
 @functools.lru_cache(maxsize=None)

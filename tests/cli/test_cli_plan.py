@@ -10,7 +10,7 @@ import pytest
 
 from mavplan.cli import main
 
-MISSIONS = Path(__file__).resolve().parents[1] / "missions"
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 PAPER1 = (MISSIONS / "paper-1.toml").read_text(encoding="utf-8")
 
 

@@ -14,6 +14,8 @@ from mavplan.io.formats import home_item
 from mavplan.core.geodesy import deg_to_e7, enu_to_geodetic
 from mavplan.core.scenario import scenario_from_dict
 
+pytestmark = pytest.mark.sim
+
 ORIGIN = {"lat_deg": -35.363261, "lon_deg": 149.165230, "alt_amsl_m": 584.0}
 
 

@@ -11,8 +11,10 @@ from mavplan.cli import main
 from mavplan.io.formats import write_waypoints
 from mavplan.core.trajectory import plan_to_json
 
-from test_flight import mission as straight_mission  # noqa: E402  (tests/ is on sys.path under pytest)
-from test_flight import scenario as flight_scenario
+from flight.test_flight import mission as straight_mission  # noqa: E402  (tests/ is on sys.path under pytest)
+from flight.test_flight import scenario as flight_scenario
+
+pytestmark = [pytest.mark.sim, pytest.mark.slow]
 
 SCENARIO_WITH_BOX = """
 name = "into-a-box"

@@ -18,6 +18,8 @@ from mavplan.link.testing.fault_proxy import FaultProxy
 from mavplan.link.transport import memory_pair
 from mavplan.link.verify import compare_items
 
+pytestmark = [pytest.mark.link, pytest.mark.slow]
+
 FAST = Timeouts(default_s=0.2, item_s=0.05, retries=3, attempts=1)
 QUICK_VEHICLE = FakeVehicleConfig(request_interval_s=0.05, cancel_after_s=1.0, heartbeat_interval_s=0.2)
 

@@ -15,6 +15,8 @@ from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig, sa
 from mavplan.link.mission_protocol import MISSION_RESULTS
 from mavplan.link.verify import compare_items
 
+pytestmark = [pytest.mark.link, pytest.mark.slow]
+
 FAST = Timeouts(default_s=0.2, item_s=0.05, retries=3, attempts=1)
 QUICK = FakeVehicleConfig(request_interval_s=0.05, cancel_after_s=1.0, heartbeat_interval_s=0.2)
 OLD = sample_mission(30, seed=99, alt_m=300.0)   # what the vehicle held before

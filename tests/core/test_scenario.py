@@ -9,7 +9,7 @@ import pytest
 from mavplan.errors import InputError
 from mavplan.core.scenario import load_scenario, scenario_from_dict
 
-MISSIONS = Path(__file__).resolve().parents[1] / "missions"
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 VELOCITIES = {1: (17.0, 2.0, 2.0), 2: (6.0, 15.0, 2.0), 3: (6.0, 2.0, 14.0)}
 BOXES = [((100.0, 80.0, -10.0), (135.0, 140.0, 20.0)), ((70.0, 20.0, -10.0), (90.0, 50.0, 10.0)),
          ((150.0, 80.0, -10.0), (170.0, 120.0, 35.0))]

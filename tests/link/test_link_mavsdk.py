@@ -17,6 +17,8 @@ from mavplan.link.transport import free_port
 
 import mavsdk  # the test extra installs it; a missing mavsdk is a failure, not a skip
 
+pytestmark = [pytest.mark.link, pytest.mark.slow]
+
 
 class MavsdkVehicle:
     """An autopilot-typed MAVSDK instance with a MissionRawServer, recording each incoming mission."""

@@ -15,6 +15,8 @@ from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig, sa
 from mavplan.link.transport import Endpoint, FdTransport, free_port, open_transport, parse_url
 from mavplan.link.verify import compare_items
 
+pytestmark = pytest.mark.link
+
 FAST = Timeouts(default_s=0.3, item_s=0.05, retries=3, attempts=1)
 QUICK = FakeVehicleConfig(request_interval_s=0.05, cancel_after_s=1.0, heartbeat_interval_s=0.2)
 

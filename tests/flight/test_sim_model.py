@@ -9,6 +9,8 @@ import pytest
 from mavplan.errors import EnvelopeError
 from mavplan.flight.fly import FT, STALL_SPEED_M_S, aircraft_root, load_model, trim
 
+pytestmark = pytest.mark.sim
+
 
 @pytest.mark.parametrize("airspeed_m_s", [10.0, 12.0, 15.0, 17.0, 22.0, 28.0, 36.0])
 def test_trims_level_with_rates_near_zero(airspeed_m_s):

@@ -10,7 +10,7 @@ import pytest
 from mavplan.plan import model as milp
 from mavplan.core.scenario import load_scenario
 
-MISSIONS = Path(__file__).resolve().parents[1] / "missions"
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
 
 def sides_of(model: milp.Model, scenario, pos: np.ndarray) -> dict:

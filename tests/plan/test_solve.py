@@ -15,7 +15,9 @@ from mavplan.errors import InfeasibleError, NoSolutionError
 from mavplan.core.scenario import load_scenario, scenario_from_dict
 from mavplan.plan.solve import plan
 
-MISSIONS = Path(__file__).resolve().parents[1] / "missions"
+pytestmark = pytest.mark.slow
+
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 
 # Σ|a| optima at T = 0.15 s (N = 133), proven by the branch and bound and matched by HiGHS on the tightened
 # MILP with the arrival fixed at N; every one arrives at the last step.

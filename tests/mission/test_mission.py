@@ -387,7 +387,7 @@ def test_corner_waypoint_too_close_to_turn_at_is_flown_in_order_without_a_loop_a
     from mavplan.plan.solve import plan
     from mavplan.validate import validate_flight
 
-    scenario = load_scenario(Path(__file__).parent / "data" / "city-corner.toml")
+    scenario = load_scenario(Path(__file__).parents[1] / "data" / "city-corner.toml")
     traj = plan(scenario, time_limit_s=60.0, quiet=True)
     m = build_mission(scenario, traj)
     log = fly_mission(scenario, m)

@@ -11,6 +11,8 @@ from mavplan.io.formats import read_waypoints, write_waypoints
 from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
 from mavplan.link.verify import compare_items
 
+pytestmark = [pytest.mark.link, pytest.mark.slow]
+
 QUICK = FakeVehicleConfig(request_interval_s=0.05, cancel_after_s=1.0, heartbeat_interval_s=0.2)
 FAST = ["--timeout-s", "0.2", "--item-timeout-s", "0.05", "--retries", "3", "--heartbeat-timeout-s", "3"]
 KEY = bytes(range(1, 33))
