@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from mavplan.errors import InputError
+from mavplan.errors import EnvelopeError, InputError
+from mavplan.core.aircraft import AIRCRAFT, G_M_S2
 from mavplan.core.files import read_text
 
 Vec3 = tuple[float, float, float]
@@ -28,9 +29,11 @@ class Box:
     min_m: Vec3
     max_m: Vec3
     name: str = ""
+    margin_m: float | None = None
+    """This box's own safety margin; ``None``: the scenario's ``planner.safety_margin_m``."""
 
     def inflated(self, margin_m: float) -> "Box":
-        """The same box grown by ``margin_m`` on every side."""
+        """The same box grown by ``margin_m`` on every side (the grown box carries no margin of its own)."""
         return Box(
             tuple(v - margin_m for v in self.min_m),  # type: ignore[arg-type]
             tuple(v + margin_m for v in self.max_m),  # type: ignore[arg-type]
@@ -53,10 +56,32 @@ class Origin:
 
 @dataclass(frozen=True)
 class Vehicle:
-    """Vehicle limits: per-axis speed bound and per-axis acceleration bounds."""
+    """Vehicle limits: the paper's per-axis speed and acceleration bounds, and the optional fixed-wing envelope.
+
+    Envelope fields (``None``: no such limit; all ``None``: the paper's point mass): the horizontal speed
+    ``|v_xy|`` within [``airspeed_min_m_s``, ``airspeed_max_m_s``] (still air), ``v_z`` within
+    [−``sink_rate_max_m_s``, ``climb_rate_max_m_s``], and ``|a_xy| ≤ g·tan(bank_max_deg)``.  ``aircraft`` names the
+    bundled aircraft (``mavplan.core.aircraft``) the values were taken from.
+    """
 
     v_max_m_s: float
     a_max_m_s2: Vec3
+    airspeed_min_m_s: float | None = None
+    airspeed_max_m_s: float | None = None
+    climb_rate_max_m_s: float | None = None
+    sink_rate_max_m_s: float | None = None
+    bank_max_deg: float | None = None
+    aircraft: str | None = None
+
+    @property
+    def has_envelope(self) -> bool:
+        return any(v is not None for v in (self.airspeed_min_m_s, self.airspeed_max_m_s, self.climb_rate_max_m_s,
+                                           self.sink_rate_max_m_s, self.bank_max_deg))
+
+    @property
+    def turn_accel_max_m_s2(self) -> float | None:
+        """g·tan(bank_max_deg), the largest horizontal acceleration, or ``None`` without a bank limit."""
+        return None if self.bank_max_deg is None else G_M_S2 * math.tan(math.radians(self.bank_max_deg))
 
 
 @dataclass(frozen=True)
@@ -95,9 +120,25 @@ class Scenario:
     obstacles: tuple[Box, ...] = field(default_factory=tuple)
     source: str = "<scenario>"
 
+    def margin_of(self, b: int) -> float:
+        """The safety margin of obstacle ``b``: its own ``margin_m``, else ``planner.safety_margin_m``."""
+        m = self.obstacles[b].margin_m
+        return self.planner.safety_margin_m if m is None else m
+
     @property
     def inflated_obstacles(self) -> tuple[Box, ...]:
-        return tuple(b.inflated(self.planner.safety_margin_m) for b in self.obstacles)
+        return tuple(box.inflated(self.margin_of(b)) for b, box in enumerate(self.obstacles))
+
+    def with_margins(self, margins_m: dict[int, float]) -> "Scenario":
+        """A new scenario whose obstacles ``b`` have their own safety margin ``margins_m[b]`` (metres, ≥ 0)."""
+        boxes = list(self.obstacles)
+        for b, m in margins_m.items():
+            if not 0 <= b < len(boxes):
+                raise InputError(f"{self.source}: with_margins: no obstacle {b} (the scenario has {len(boxes)})")
+            if not (isinstance(m, (int, float)) and math.isfinite(m) and m >= 0):
+                raise InputError(f"{self.source}: with_margins: obstacles[{b}] margin must be >= 0 m, got {m!r}")
+            boxes[b] = replace(boxes[b], margin_m=float(m))
+        return replace(self, obstacles=tuple(boxes))
 
     def to_dict(self) -> dict[str, Any]:
         """The scenario as the mapping its TOML file holds (``scenario_from_dict`` reads it back)."""
@@ -118,12 +159,15 @@ class Scenario:
                 "lon_deg": self.origin.lon_deg,
                 "alt_amsl_m": self.origin.alt_amsl_m,
             },
-            "vehicle": {"v_max_m_s": self.vehicle.v_max_m_s, "a_max_m_s2": list(self.vehicle.a_max_m_s2)},
+            "vehicle": {"v_max_m_s": self.vehicle.v_max_m_s, "a_max_m_s2": list(self.vehicle.a_max_m_s2),
+                        **{k: getattr(self.vehicle, k) for k in _ENVELOPE_KEYS + ("aircraft",)
+                           if getattr(self.vehicle, k) is not None}},
             "start": {"pos_m": list(self.start_pos_m), "vel_m_s": list(self.start_vel_m_s)},
             "goal": {"pos_m": list(self.goal_pos_m)},
             "planner": planner,
             "obstacles": [
-                {"min_m": list(b.min_m), "max_m": list(b.max_m), **({"name": b.name} if b.name else {})}
+                {"min_m": list(b.min_m), "max_m": list(b.max_m), **({"name": b.name} if b.name else {}),
+                 **({"margin_m": b.margin_m} if b.margin_m is not None else {})}
                 for b in self.obstacles
             ],
         }
@@ -131,10 +175,11 @@ class Scenario:
 
 # ---------------------------------------------------------------------------------------------- loading
 
+_ENVELOPE_KEYS = ("airspeed_min_m_s", "airspeed_max_m_s", "climb_rate_max_m_s", "sink_rate_max_m_s", "bank_max_deg")
 _TOP = {"name", "origin", "vehicle", "start", "goal", "planner", "obstacles"}
 _SECTIONS: dict[str, tuple[set[str], set[str]]] = {  # section: (required keys, optional keys)
     "origin": ({"lat_deg", "lon_deg", "alt_amsl_m"}, set()),
-    "vehicle": ({"v_max_m_s", "a_max_m_s2"}, set()),
+    "vehicle": ({"v_max_m_s", "a_max_m_s2"}, set(_ENVELOPE_KEYS) | {"aircraft"}),
     "start": ({"pos_m", "vel_m_s"}, set()),
     "goal": ({"pos_m"}, set()),
     "planner": (
@@ -142,7 +187,7 @@ _SECTIONS: dict[str, tuple[set[str], set[str]]] = {  # section: (required keys, 
         {"floor_z_m", "ceiling_z_m", "predict_initial_state"},
     ),
 }
-_BOX_KEYS = ({"min_m", "max_m"}, {"name"})
+_BOX_KEYS = ({"min_m", "max_m"}, {"name", "margin_m"})
 _ALT_LIMIT_M = 10_000.0  # home altitude AMSL is refused below -10 km or above 100 km
 
 
@@ -226,11 +271,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
                       f"got {alt:g}")
     origin = Origin(lat, lon, alt)
 
-    v = sec["vehicle"]
-    vehicle = Vehicle(
-        ck.number(v["v_max_m_s"], "vehicle.v_max_m_s", positive=True),
-        ck.vec3(v["a_max_m_s2"], "vehicle.a_max_m_s2", positive=True),
-    )
+    vehicle = _vehicle(ck, sec["vehicle"])
 
     p = sec["planner"]
     floor: float | None = 0.0
@@ -272,7 +313,8 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
         bname = rb.get("name", "")
         if not isinstance(bname, str):
             raise ck.fail(f"{where}.name", "expected a string")
-        boxes.append(Box(lo, hi, bname))
+        margin = ck.number(rb["margin_m"], f"{where}.margin_m", nonneg=True) if "margin_m" in rb else None
+        boxes.append(Box(lo, hi, bname, margin))
 
     s = sec["start"]
     start_pos = ck.vec3(s["pos_m"], "start.pos_m")
@@ -287,7 +329,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
         if ceiling is not None and pt[2] > ceiling:
             raise ck.fail(label, f"height {pt[2]} m is above planner.ceiling_z_m {ceiling} m")
         for i, b in enumerate(boxes):
-            if b.inflated(planner.safety_margin_m).contains(pt):
+            if b.inflated(planner.safety_margin_m if b.margin_m is None else b.margin_m).contains(pt):
                 raise ck.fail(label, f"{list(pt)} is inside obstacles[{i}] grown by the safety margin")
 
     return Scenario(
@@ -301,3 +343,51 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
         obstacles=tuple(boxes),
         source=source,
     )
+
+
+def _vehicle(ck: _Checker, v: dict[str, Any]) -> Vehicle:
+    """``[vehicle]``: the per-axis limits, then the envelope: the bundled ``aircraft``'s values, each overridden
+    by an explicit key."""
+    env: dict[str, float] = {}
+    name = v.get("aircraft")
+    if name is not None:
+        if not isinstance(name, str) or name not in AIRCRAFT:
+            raise ck.fail("vehicle.aircraft", f"unknown aircraft {name!r}; bundled: {', '.join(sorted(AIRCRAFT))}")
+        env = {k: getattr(AIRCRAFT[name], k) for k in _ENVELOPE_KEYS}
+    for k in _ENVELOPE_KEYS:
+        if k in v:
+            env[k] = ck.number(v[k], f"vehicle.{k}", positive=k != "airspeed_min_m_s", nonneg=True)
+    lo, hi = env.get("airspeed_min_m_s"), env.get("airspeed_max_m_s")
+    if lo is not None and hi is not None and not lo < hi:
+        raise ck.fail("vehicle.airspeed_min_m_s", f"{lo} m/s must be below airspeed_max_m_s {hi} m/s")
+    if "bank_max_deg" in env and not env["bank_max_deg"] < 89.0:
+        raise ck.fail("vehicle.bank_max_deg", f"must be below 89 degrees, got {env['bank_max_deg']}")
+    return Vehicle(ck.number(v["v_max_m_s"], "vehicle.v_max_m_s", positive=True),
+                   ck.vec3(v["a_max_m_s2"], "vehicle.a_max_m_s2", positive=True), aircraft=name, **env)
+
+
+ENVELOPE_TOL = 1e-6
+"""Relative tolerance of the envelope checks (the LP's feasibility tolerance)."""
+
+
+def envelope_problem(vehicle: Vehicle, vel_m_s: Any) -> str | None:
+    """Which envelope limit the velocity (3,) breaks, as a phrase, or ``None`` when it is inside."""
+    vx, vy, vz = (float(c) for c in vel_m_s)
+    h = math.hypot(vx, vy)
+    lo, hi = vehicle.airspeed_min_m_s, vehicle.airspeed_max_m_s
+    if lo is not None and h < lo * (1 - ENVELOPE_TOL):
+        return f"horizontal speed {h:.3f} m/s is below vehicle.airspeed_min_m_s {lo:g}"
+    if hi is not None and h > hi * (1 + ENVELOPE_TOL):
+        return f"horizontal speed {h:.3f} m/s is above vehicle.airspeed_max_m_s {hi:g}"
+    if vehicle.climb_rate_max_m_s is not None and vz > vehicle.climb_rate_max_m_s * (1 + ENVELOPE_TOL):
+        return f"climb rate {vz:.3f} m/s is above vehicle.climb_rate_max_m_s {vehicle.climb_rate_max_m_s:g}"
+    if vehicle.sink_rate_max_m_s is not None and -vz > vehicle.sink_rate_max_m_s * (1 + ENVELOPE_TOL):
+        return f"sink rate {-vz:.3f} m/s is above vehicle.sink_rate_max_m_s {vehicle.sink_rate_max_m_s:g}"
+    return None
+
+
+def check_start_envelope(scenario: Scenario) -> None:
+    """Raise ``EnvelopeError`` (exit 9) when the start velocity is outside the vehicle's envelope."""
+    why = envelope_problem(scenario.vehicle, scenario.start_vel_m_s)
+    if why is not None:
+        raise EnvelopeError(f"{scenario.source}: start.vel_m_s {list(scenario.start_vel_m_s)}: {why}")

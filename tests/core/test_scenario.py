@@ -62,3 +62,62 @@ def test_bad_values_name_the_field(edit, needle):
     edit(d)
     with pytest.raises(InputError, match=needle.replace("[", r"\[").replace("]", r"\]")):
         scenario_from_dict(d, source="x.toml")
+
+
+def test_aircraft_takes_the_bundled_envelope_and_keys_override_it():
+    from mavplan.core.aircraft import AIRCRAFT
+
+    s = load_scenario(MISSIONS / "paper-1-fw.toml")
+    env = AIRCRAFT["mpuav"]
+    assert s.vehicle.aircraft == "mpuav" and s.vehicle.has_envelope
+    assert (s.vehicle.airspeed_min_m_s, s.vehicle.airspeed_max_m_s) == (env.airspeed_min_m_s, env.airspeed_max_m_s)
+    assert s.vehicle.bank_max_deg == env.bank_max_deg
+    d = s.to_dict()
+    d["vehicle"]["airspeed_min_m_s"] = 14.0
+    again = scenario_from_dict(d)
+    assert again.vehicle.airspeed_min_m_s == 14.0 and again.vehicle.climb_rate_max_m_s == env.climb_rate_max_m_s
+    assert scenario_from_dict(s.to_dict(), source=s.source) == s
+    assert not load_scenario(MISSIONS / "paper-1.toml").vehicle.has_envelope
+
+
+@pytest.mark.parametrize("key, value, needle", [
+    ("aircraft", "cessna", "vehicle.aircraft"),
+    ("airspeed_min_m_s", 30.0, "vehicle.airspeed_min_m_s"),
+    ("bank_max_deg", -5.0, "vehicle.bank_max_deg"),
+    ("climb_rate_max_m_s", "fast", "vehicle.climb_rate_max_m_s"),
+])
+def test_bad_envelope_values_name_the_key(key, value, needle):
+    d = load_scenario(MISSIONS / "paper-1-fw.toml").to_dict()
+    d["vehicle"][key] = value
+    with pytest.raises(InputError, match=needle):
+        scenario_from_dict(d)
+
+
+def test_start_outside_the_envelope_is_an_envelope_error():
+    from mavplan.errors import EnvelopeError
+    from mavplan.core.scenario import check_start_envelope
+
+    check_start_envelope(load_scenario(MISSIONS / "paper-1-fw.toml"))  # 17.1 m/s, climbing 2 m/s: inside
+    d = load_scenario(MISSIONS / "paper-3.toml").to_dict()
+    d["vehicle"]["aircraft"] = "mpuav"
+    with pytest.raises(EnvelopeError, match="climb_rate_max_m_s"):  # paper-3 climbs at 14 m/s
+        check_start_envelope(scenario_from_dict(d))
+    d["start"]["vel_m_s"] = [6.0, 2.0, 1.0]
+    with pytest.raises(EnvelopeError, match="airspeed_min_m_s"):
+        check_start_envelope(scenario_from_dict(d))
+
+
+def test_obstacle_margin_overrides_the_planner_margin_and_with_margins_returns_a_new_scenario():
+    s = load_scenario(MISSIONS / "paper-1.toml")
+    d = s.to_dict()
+    d["obstacles"][1]["margin_m"] = 5.0
+    t = scenario_from_dict(d)
+    assert t.margin_of(0) == 2.0 and t.margin_of(1) == 5.0
+    assert t.inflated_obstacles[1].min_m == (65.0, 15.0, -15.0)
+    assert scenario_from_dict(t.to_dict()) == t
+    u = s.with_margins({2: 3.5})
+    assert u.margin_of(2) == 3.5 and s.margin_of(2) == 2.0 and u.obstacles[2].margin_m == 3.5
+    with pytest.raises(InputError, match="obstacle 7"):
+        s.with_margins({7: 1.0})
+    with pytest.raises(InputError, match="margin"):
+        s.with_margins({0: -1.0})

@@ -1,0 +1,52 @@
+"""The bundled aircraft's flight envelopes: one light table, read by the scenario (``aircraft = "NAME"``) and by
+the flight and parameter code, so the numbers live in one place and nothing here imports JSBSim.
+
+Each value is measured from the project's JSBSim model ``sim/aircraft/mpuav`` with the trim harness of
+``mavplan.flight`` (sea level, 3.0 kg; the trim table is in ``sim/README.md``), then given a margin so that the
+autopilot has authority left to hold the plan in wind and turbulence:
+
+- ``airspeed_min_m_s`` 12.0: no trim exists at or below ~9 m/s (stall); 1.3 × stall = 11.7, rounded up.
+- ``airspeed_max_m_s`` 22.0: level trim needs 27 % throttle at 25 m/s; 22 m/s leaves that headroom for climbing
+  turns (power runs out at ~38 m/s).
+- ``climb_rate_max_m_s`` 4.0: full throttle holds a 41° climb at 15.4 m/s (10.1 m/s vertical); 4 m/s is 40 % of
+  it, the rest is the reserve TECS needs to hold airspeed in a gust.
+- ``sink_rate_max_m_s`` 4.0: at 16 m/s a 4 m/s sink is a 14.5° glide, which idles the motor without the speed
+  running away (pitch −15° is ArduPlane's default lower pitch limit).
+- ``bank_max_deg`` 30.0: a 30° bank is |a_xy| ≤ g·tan 30° = 5.66 m/s² at 1.15 g load; ArduPlane's default
+  ROLL_LIMIT_DEG is 45°.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+G_M_S2 = 9.80665
+"""Standard gravity: the horizontal acceleration of a coordinated turn at bank φ is g·tan φ."""
+
+
+@dataclass(frozen=True)
+class AircraftEnvelope:
+    """The measured envelope of a bundled aircraft (still air, sea level)."""
+
+    airspeed_min_m_s: float
+    airspeed_max_m_s: float
+    climb_rate_max_m_s: float
+    sink_rate_max_m_s: float
+    bank_max_deg: float
+
+    @property
+    def turn_accel_max_m_s2(self) -> float:
+        return G_M_S2 * math.tan(math.radians(self.bank_max_deg))
+
+
+AIRCRAFT: dict[str, AircraftEnvelope] = {
+    "mpuav": AircraftEnvelope(airspeed_min_m_s=12.0, airspeed_max_m_s=22.0, climb_rate_max_m_s=4.0,
+                              sink_rate_max_m_s=4.0, bank_max_deg=30.0),
+}
+"""Bundled aircraft by name (``[vehicle] aircraft = "mpuav"``)."""
+
+
+def aircraft_envelope(name: str) -> AircraftEnvelope:
+    """The envelope of bundled aircraft ``name``; ``KeyError`` when there is none of that name."""
+    return AIRCRAFT[name]
