@@ -6,6 +6,7 @@ This is the common currency of ``mission`` (builds it), ``formats`` (files), ``l
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass, field
 from typing import Iterable
 
@@ -22,6 +23,16 @@ FRAME_GLOBAL_RELATIVE_ALT_INT = 6
 FRAME_CANONICAL = {FRAME_GLOBAL_INT: FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT_INT: FRAME_GLOBAL_RELATIVE_ALT,
                    11: 10}  # 11 MAV_FRAME_GLOBAL_TERRAIN_ALT_INT = 10 MAV_FRAME_GLOBAL_TERRAIN_ALT
 
+#: MISSION_ITEM_INT carries param1-4 and z as float32, x/y as int32: the largest magnitudes that fit.
+FLOAT32_MAX = 3.4028234663852886e38
+INT32_MAX = 2**31 - 1
+
+
+def f32(x: float) -> float:
+    """``x`` as the float32 the wire carries (``OverflowError`` beyond ``FLOAT32_MAX``)."""
+    return struct.unpack("<f", struct.pack("<f", x))[0]
+
+
 # MAV_CMD
 CMD_NAV_WAYPOINT = 16
 CMD_NAV_LOITER_UNLIM = 17
@@ -30,7 +41,11 @@ CMD_NAV_LAND = 21
 CMD_NAV_TAKEOFF = 22
 CMD_DO_LAND_START = 189
 CMD_DO_CHANGE_SPEED = 178
+CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION = 5001
 CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION = 5002
+CMD_NAV_FENCE_CIRCLE_INCLUSION = 5003
+CMD_NAV_FENCE_CIRCLE_EXCLUSION = 5004
+CMD_NAV_RALLY_POINT = 5100
 
 # MAV_MISSION_TYPE
 MISSION_TYPE_MISSION = 0
