@@ -100,10 +100,10 @@ def test_start_outside_the_envelope_is_an_envelope_error():
     check_start_envelope(load_scenario(MISSIONS / "paper-1-fw.toml"))  # 17.1 m/s, climbing 2 m/s: inside
     d = load_scenario(MISSIONS / "paper-3.toml").to_dict()
     d["vehicle"]["aircraft"] = "mpuav"
-    with pytest.raises(EnvelopeError, match="climb_rate_max_m_s"):  # paper-3 climbs at 14 m/s
+    with pytest.raises(EnvelopeError, match="airspeed_min_m_s"):  # paper-3: 6.3 m/s horizontal
         check_start_envelope(scenario_from_dict(d))
-    d["start"]["vel_m_s"] = [6.0, 2.0, 1.0]
-    with pytest.raises(EnvelopeError, match="airspeed_min_m_s"):
+    d["start"]["vel_m_s"] = [16.0, 2.0, 14.0]
+    with pytest.raises(EnvelopeError, match="climb_rate_max_m_s"):
         check_start_envelope(scenario_from_dict(d))
 
 
