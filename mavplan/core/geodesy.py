@@ -7,11 +7,14 @@ Heights: ``z`` up in ENU is the height above the origin, i.e. MAVLink's relative
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mavplan.errors import InputError
-from mavplan.core.scenario import Origin
+
+if TYPE_CHECKING:  # only a type here: scenario's obstacle parsing imports this module
+    from mavplan.core.scenario import Origin
 
 
 def enu_to_geodetic(origin: Origin, enu_m: np.ndarray) -> np.ndarray:
