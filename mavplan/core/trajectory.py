@@ -93,14 +93,24 @@ class Trajectory:
             raise InputError(f"{source}: malformed trajectory: {exc}") from None
 
 
-def plan_to_json(scenario: Scenario, traj: Trajectory) -> str:
-    """The ``plan.json`` text: the trajectory's fields at top level plus the scenario it solves."""
+def plan_to_json(scenario: Scenario, traj: Trajectory, mission_options: dict[str, Any] | None = None) -> str:
+    """The ``plan.json`` text: the trajectory's fields at top level plus the scenario it solves, and the
+    mission options it was exported with (``"mission_options"``, ``MissionOptions.to_dict()``) when given."""
     doc = {"format": FORMAT, **traj.to_dict(), "scenario": scenario.to_dict()}
+    if mission_options is not None:
+        doc["mission_options"] = dict(mission_options)
     return json.dumps(doc, indent=1) + "\n"
 
 
 def load_plan(path: str | Path) -> tuple[Scenario, Trajectory]:
     """Read a ``plan.json`` written by ``mavplan plan --json``; raises ``InputError``."""
+    scenario, traj, _ = load_plan_document(path)
+    return scenario, traj
+
+
+def load_plan_document(path: str | Path) -> tuple[Scenario, Trajectory, Any]:
+    """``load_plan`` and the file's ``"mission_options"`` as written (None when absent; checked by
+    ``mavplan.mission.options.MissionOptions.from_dict``); raises ``InputError``."""
     path = Path(path)
     text = read_text(path, "plan")
     try:
@@ -112,4 +122,4 @@ def load_plan(path: str | Path) -> tuple[Scenario, Trajectory]:
     if "scenario" not in doc:
         raise InputError(f"{path}: missing key 'scenario'")
     scenario = scenario_from_dict(doc["scenario"], source=f"{path}: scenario")
-    return scenario, Trajectory.from_dict(doc, source=str(path))
+    return scenario, Trajectory.from_dict(doc, source=str(path)), doc.get("mission_options")
