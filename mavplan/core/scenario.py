@@ -18,6 +18,7 @@ from typing import Any
 from mavplan.errors import EnvelopeError, InputError
 from mavplan.core.aircraft import AIRCRAFT, G_M_S2
 from mavplan.core.files import read_text
+from mavplan.core.obstacles import Solid, check_clear, is_solid_table, parse_solid, solid_to_dict
 
 Vec3 = tuple[float, float, float]
 
@@ -119,6 +120,8 @@ class Scenario:
     planner: Planner
     obstacles: tuple[Box, ...] = field(default_factory=tuple)
     source: str = "<scenario>"
+    solids: tuple[Solid, ...] = field(default_factory=tuple)
+    """Polygon and cylinder obstacles (``mavplan.core.obstacles``), grown by ``planner.safety_margin_m``."""
 
     def margin_of(self, b: int) -> float:
         """The safety margin of obstacle ``b``: its own ``margin_m``, else ``planner.safety_margin_m``."""
@@ -169,7 +172,7 @@ class Scenario:
                 {"min_m": list(b.min_m), "max_m": list(b.max_m), **({"name": b.name} if b.name else {}),
                  **({"margin_m": b.margin_m} if b.margin_m is not None else {})}
                 for b in self.obstacles
-            ],
+            ] + [solid_to_dict(s) for s in self.solids],
         }
 
 
@@ -302,8 +305,12 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
     if not isinstance(raw_boxes, list):
         raise ck.fail("obstacles", "expected an array of tables [[obstacles]]")
     boxes = []
+    solids: list[tuple[str, Solid]] = []
     for i, rb in enumerate(raw_boxes):
         where = f"obstacles[{i}]"
+        if is_solid_table(rb):  # a polygon or a cylinder
+            solids.append((where, parse_solid(rb, where, origin, source)))
+            continue
         rb = ck.keys(rb, where, *_BOX_KEYS)
         lo = ck.vec3(rb["min_m"], f"{where}.min_m")
         hi = ck.vec3(rb["max_m"], f"{where}.max_m")
@@ -332,6 +339,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
             if b.inflated(planner.safety_margin_m if b.margin_m is None else b.margin_m).contains(pt):
                 raise ck.fail(label, f"{list(pt)} is inside obstacles[{i}] grown by the safety margin")
 
+    check_clear(solids, planner.safety_margin_m, {"start.pos_m": start_pos, "goal.pos_m": goal_pos}, source)
     return Scenario(
         name=name.strip(),
         origin=origin,
@@ -342,6 +350,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
         planner=planner,
         obstacles=tuple(boxes),
         source=source,
+        solids=tuple(s for _, s in solids),
     )
 
 
