@@ -16,7 +16,7 @@ from mavplan.errors import MavplanError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from mavplan.cli import export, plan, upload, validate
+    from mavplan.cli import export, plan, sweep, upload, validate
 
     parser = argparse.ArgumentParser(
         prog="mavplan",
@@ -32,6 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     export.register(sub)
     upload.register(sub)
     validate.register(sub)
+    sweep.register(sub)
     return parser
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from mavplan.cli import export, upload
 from mavplan.core.files import check_writable, write_atomic
+from mavplan.sweep import until_safe
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -24,6 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     export.add_mission_arguments(p)
     upload.add_upload_arguments(p)
+    until_safe.add_validate_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -47,16 +49,21 @@ def run(args: argparse.Namespace) -> int:
 
         image_format(args.plot)  # an unsupported picture format is refused before the solve
     export.check_mission_outputs(args)
-    traj = plan(scenario, time_limit_s=args.time_limit, formulation=args.formulation, quiet=args.quiet)
+    safe = None
+    if args.validate:  # fly it before anything is written or uploaded; the scenario keeps the margins it needed
+        safe = until_safe.from_args(args, scenario, lambda s, t: export.mission_from_args(args, s, t))
+        scenario, traj = safe.scenario, safe.trajectory
+    else:
+        traj = plan(scenario, time_limit_s=args.time_limit, formulation=args.formulation, quiet=args.quiet)
     if not args.quiet:
         print(f"{scenario.name}: {traj.status}, objective {traj.objective:.4f}, gap {traj.mip_gap:.2%}, "
               f"arrival step {traj.arrival_step}/{traj.n_steps}, {traj.solve_time_s:.2f} s", file=sys.stderr)
     # Build and render everything first: a mission that cannot be made (a loiter circle that does not fit, too
     # many items, ...) must leave no plan.json or picture behind from a command that failed.
-    mission = None
+    mission = safe.mission if safe else None   # with --validate: the mission that was flown
     outputs: dict[str, str | bytes] = {}
     if export.wants_mission(args) or args.upload:
-        mission = export.mission_from_args(args, scenario, traj)
+        mission = mission or export.mission_from_args(args, scenario, traj)
         outputs.update(export.render_mission_outputs(args, mission, scenario, traj))
     if args.json:
         outputs[args.json] = plan_to_json(scenario, traj)

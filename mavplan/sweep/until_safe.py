@@ -1,0 +1,179 @@
+"""Plan until flown-safe (``mavplan plan SCEN --validate``): fly the mission calm and on seeded draws, grow the
+margin of every box a flight came too close to by the measured excursion, solve again.
+
+One round: plan → mission → ``fly_many`` over the calm flight plus ``seeds`` draws (wind ``wind_m_s`` from a
+direction drawn uniformly on 0–360° per seed, ``turbulence`` seeded by the seed; seeds 0..N-1, so seeds from N
+on were never flown).  For each box b, c_b = the least clearance any flight kept to it.  The round passes when
+every flight's verdict passes and every c_b ≥ ``floor_m``.  Otherwise each box with c_b < ``floor_m`` gets the
+margin ``margin_b + (floor_m − c_b)`` (``Scenario.with_margins``) and the next round solves again, up to
+``max_rounds`` rounds.  A failure no margin can cure (a flight that misses the goal or stalls while no box is
+too close, or weather in which the start state cannot be flown) ends the loop at once.  No mission passes →
+``ValidationFailed`` (exit 8); nothing is written by the caller.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from dataclasses import dataclass
+from typing import Callable
+
+from mavplan.core.scenario import Scenario
+from mavplan.core.trajectory import Trajectory
+from mavplan.errors import InfeasibleError, InputError, NoSolutionError, ValidationFailed
+from mavplan.mission.items import Mission
+from mavplan.plan.solve import plan
+from mavplan.sweep.draws import LEVELS, WIND_MAX_M_S, Range, Weather, draw_weather
+from mavplan.sweep.engine import FlightError, FlightTask, fly_many
+from mavplan.validate import ValidationReport
+
+FLOOR_M = 0.5
+"""Default least clearance every validation flight must keep to every real box (metres)."""
+ROUNDS = 4
+"""Default number of plan-and-fly rounds."""
+
+
+@dataclass(frozen=True)
+class Round:
+    """One plan-and-fly round: the margins planned with (per box, m), what the flights showed."""
+
+    margins_m: tuple[float, ...]
+    flights: int
+    failed: int
+    min_clearance_m: tuple[float, ...]
+    worst: ValidationReport
+    worst_weather: Weather
+    passed: bool
+
+
+@dataclass(frozen=True)
+class SafeResult:
+    """The mission that passed: its scenario (with the final margins), trajectory, mission and the rounds."""
+
+    scenario: Scenario
+    trajectory: Trajectory
+    mission: Mission
+    rounds: tuple[Round, ...]
+
+    @property
+    def margins_m(self) -> tuple[float, ...]:
+        return self.rounds[-1].margins_m
+
+
+def validation_weathers(wind_m_s: float, turbulence: str, seeds: int) -> list[Weather]:
+    """The calm flight, then seeds 0..seeds-1: ``wind_m_s`` from a direction uniform on [0, 360), ``turbulence``."""
+    calm = Weather(0.0, 0.0, "none", 0)
+    return [calm] + [draw_weather(s, turbulence, Range(wind_m_s, wind_m_s), Range(0.0, 360.0)) for s in range(seeds)]
+
+
+def _describe(w: Weather) -> str:
+    if w.wind_m_s == 0 and w.turbulence == "none":
+        return "calm"
+    return f"wind {w.wind_m_s:g} m/s from {w.wind_from_deg:g}°, {w.turbulence} turbulence, seed {w.seed}"
+
+
+def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajectory], Mission], *,
+                    wind_m_s: float = 5.0, turbulence: str = "moderate", seeds: int = 20, floor_m: float = FLOOR_M,
+                    max_rounds: int = ROUNDS, time_limit_s: float = 60.0, workers: int | None = None,
+                    scheduler: str | None = None, quiet: bool = False) -> SafeResult:
+    """Plan, build the mission, fly it calm and on ``seeds`` draws; grow margins until every flight is clear."""
+    if not (math.isfinite(wind_m_s) and 0 <= wind_m_s <= WIND_MAX_M_S):
+        raise InputError(f"--wind must be within 0–{WIND_MAX_M_S:g} m/s, got {wind_m_s}")
+    if turbulence not in LEVELS:
+        raise InputError(f"--turbulence must be one of {', '.join(LEVELS)}, got {turbulence!r}")
+    if seeds < 0:
+        raise InputError(f"--seeds must be >= 0, got {seeds}")
+    if not (math.isfinite(floor_m) and floor_m >= 0):
+        raise InputError(f"--clearance-floor-m must be >= 0 m, got {floor_m}")
+    if max_rounds < 1:
+        raise InputError(f"--validate-rounds must be >= 1, got {max_rounds}")
+    weathers = validation_weathers(wind_m_s, turbulence, seeds)
+    current = scenario
+    rounds: list[Round] = []
+    names = [b.name or f"obstacles[{i}]" for i, b in enumerate(scenario.obstacles)]
+    for k in range(1, max_rounds + 1):
+        margins = tuple(current.margin_of(b) for b in range(len(current.obstacles)))
+        try:
+            traj = plan(current, time_limit_s=time_limit_s, quiet=True)
+        except (InfeasibleError, NoSolutionError) as exc:
+            if k == 1:
+                raise
+            raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: with the margins "
+                                   f"{_margins_text(names, margins)} the plan fails ({exc})") from None
+        mission = make_mission(current, traj)
+        tasks = [FlightTask(scenario.name, current, mission, tuple(mission.params), w) for w in weathers]
+        reports = fly_many(tasks, workers=workers, scheduler=scheduler, progress=not quiet)
+        if isinstance(reports[0], FlightError) and reports[0].kind == "EnvelopeError":
+            from mavplan.errors import EnvelopeError
+
+            raise EnvelopeError(reports[0].message)
+        for w, r in zip(weathers, reports):
+            if isinstance(r, FlightError):
+                raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: the flight in "
+                                       f"{_describe(w)} cannot be flown ({r.message})")
+        clear = tuple(min(r.obstacles[b].min_clearance_m for r in reports) for b in range(len(names)))
+        i_worst = min(range(len(reports)), key=lambda i: (reports[i].min_clearance_m, i))
+        failed = sum(not r.passed for r in reports)
+        ok = failed == 0 and all(c >= floor_m for c in clear)
+        rounds.append(Round(margins, len(reports), failed, clear, reports[i_worst], weathers[i_worst], ok))
+        if not quiet:
+            worst = reports[i_worst]
+            print(f"{scenario.name}: validation round {k}: margins {_margins_text(names, margins)}; "
+                  f"{len(reports)} flights (calm + {seeds} × {wind_m_s:g} m/s, {turbulence}), {failed} failed; "
+                  f"least clearance {worst.min_clearance_m:+.2f} m ({_describe(weathers[i_worst])})", file=sys.stderr)
+        if ok:
+            return SafeResult(current, traj, mission, tuple(rounds))
+        grow = {b: margins[b] + (floor_m - c) for b, c in enumerate(clear) if c < floor_m}
+        if not grow:
+            bad = next((w, r) for w, r in zip(weathers, reports) if not r.passed)
+            raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: the flight in "
+                                   f"{_describe(bad[0])} fails ({bad[1].failures[0]}), and no box margin cures that")
+        current = current.with_margins(grow)
+    last = rounds[-1]
+    raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights in {max_rounds} rounds: the "
+                           f"last (margins {_margins_text(names, last.margins_m)}) kept "
+                           f"{last.worst.min_clearance_m:+.2f} m ({_describe(last.worst_weather)}; floor "
+                           f"{floor_m:g} m), {last.failed} of {last.flights} flights failed")
+
+
+def _margins_text(names: list[str], margins: tuple[float, ...]) -> str:
+    return ", ".join(f"{n} {m:.2f} m" for n, m in zip(names, margins))
+
+
+def add_validate_arguments(p: argparse.ArgumentParser) -> None:
+    """The ``--validate`` options of ``mavplan plan``."""
+    g = p.add_argument_group("plan until flown-safe (--validate)")
+    g.add_argument("--validate", action="store_true",
+                   help="before writing anything, fly the mission calm and on --seeds draws; grow the margin of "
+                   "any box a flight comes closer to than --clearance-floor-m and solve again; exit 8 if none passes")
+    g.add_argument("--wind", type=float, default=5.0, metavar="M_S",
+                   help="wind speed of the validation draws, from a direction drawn per seed (default 5)")
+    g.add_argument("--turbulence", choices=list(LEVELS), default="moderate",
+                   help="Dryden turbulence of the validation draws (default moderate)")
+    g.add_argument("--seeds", type=int, default=20, metavar="N", help="validation draws besides the calm flight "
+                   "(seeds 0..N-1; default 20)")
+    g.add_argument("--clearance-floor-m", type=float, default=FLOOR_M, metavar="M",
+                   help=f"least clearance every validation flight must keep to every real box (default {FLOOR_M:g})")
+    g.add_argument("--validate-rounds", type=int, default=ROUNDS, metavar="N",
+                   help=f"plan-and-fly rounds before giving up (default {ROUNDS})")
+    g.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="local worker processes for the validation flights (default one per core)")
+    g.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="fly the validation flights on an existing Dask cluster (tcp://HOST:8786), or 'serial'")
+
+
+def from_args(args: argparse.Namespace, scenario: Scenario,
+              make_mission: Callable[[Scenario, Trajectory], Mission]) -> SafeResult:
+    """``plan_until_safe`` with the command line's options; prints the final margins and the worst flight."""
+    res = plan_until_safe(scenario, make_mission, wind_m_s=args.wind, turbulence=args.turbulence, seeds=args.seeds,
+                          floor_m=args.clearance_floor_m, max_rounds=args.validate_rounds,
+                          time_limit_s=args.time_limit, workers=args.workers, scheduler=args.scheduler,
+                          quiet=args.quiet)
+    if not args.quiet:
+        last = res.rounds[-1]
+        names = [b.name or f"obstacles[{i}]" for i, b in enumerate(scenario.obstacles)]
+        print(f"{scenario.name}: flown-safe after {len(res.rounds)} round(s): margins "
+              f"{_margins_text(names, res.margins_m)}; worst flight {last.worst.min_clearance_m:+.2f} m "
+              f"({_describe(last.worst_weather)})", file=sys.stderr)
+    return res
