@@ -6,14 +6,27 @@ everything whose signature does not verify.  ``VehicleLink`` is the ground stati
 autopilot's HEARTBEAT, fixes the target system/component, sends its own 1 Hz GCS heartbeat, and hands the
 mission protocol only messages from that target (everything from other systems is counted and ignored).
 
+With a signing key, a valid signature is not enough: pymavlink (``check_signature`` in the dialect module)
+accepts a *new* signing stream whose timestamps are up to a minute old, so a recording of a vehicle's signed
+replies could pass for the vehicle.  ``connect`` therefore makes the peer prove it holds the key now: it sends
+a signed TIMESYNC with a random ``ts1`` (tc1 = 0) and waits for a signed TIMESYNC from the target that echoes
+that ``ts1`` with tc1 != 0 -- what ArduPilot's ``GCS_MAVLINK::handle_timesync`` (GCS_Common.cpp) answers to
+every request, and PX4 too.  The answer's signing stream (link id, system, component) and timestamp become the
+``SigningSession``; from then on ``VehicleLink.recv`` passes only signed frames of that stream that are newer
+than the answer, so an earlier stream replayed, a second stream, or a restarted one count for nothing.  The
+vehicle's own clock is never compared with ours (tc1 is its boot time), so a vehicle without GPS time passes.
+
 The signing key is never printed, logged or put in an error message.
 """
 
 from __future__ import annotations
 
 import os
+import secrets
+import struct
 import time
 from collections import deque
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -123,11 +136,37 @@ class MavConnection:
         self.transport.close()
 
 
+def signature_timestamp(msg: Any) -> int | None:
+    """The signing timestamp (10 µs units since 2015) of a signed message, else None."""
+    if not msg.get_signed():
+        return None
+    buf = msg.get_msgbuf()
+    tlow, thigh = struct.unpack("<IH", bytes(buf[-12:-6]))
+    return tlow + (thigh << 32)
+
+
+@dataclass(frozen=True)
+class SigningSession:
+    """The signing stream that answered the TIMESYNC challenge: only its later frames count."""
+
+    link_id: int
+    system_id: int
+    component_id: int
+    since_timestamp: int      # the answer's signing timestamp, in 10 µs units since 2015-01-01
+
+    def admits(self, msg: Any) -> bool:
+        stamp = signature_timestamp(msg)
+        return (stamp is not None and stamp > self.since_timestamp and msg.get_link_id() == self.link_id
+                and msg.get_srcSystem() == self.system_id and msg.get_srcComponent() == self.component_id)
+
+
 class VehicleLink:
     """The ground station's link to one autopilot: target selection, GCS heartbeat, foreign-system filter.
 
-    ``recv`` returns only messages from (``target_system``, ``target_component``); ``foreign_count``
-    counts what was ignored.  ``is_ardupilot`` tells the verifier that seq 0 reads back as home.
+    ``recv`` returns only messages from (``target_system``, ``target_component``) and, once a signed
+    ``session`` is proved (see the module docstring), only frames of that session; ``foreign_count`` counts
+    messages from others, ``outside_session_count`` signed frames of the target outside the session.
+    ``is_ardupilot`` tells the verifier that seq 0 reads back as home.
     """
 
     def __init__(self, conn: MavConnection, target_system: int, target_component: int, autopilot: int,
@@ -139,6 +178,8 @@ class VehicleLink:
         self.autopilot = autopilot
         self.log = log or (lambda _m: None)
         self.foreign_count = 0
+        self.outside_session_count = 0
+        self.session: SigningSession | None = None
         self._last_hb = 0.0
 
     @property
@@ -156,16 +197,19 @@ class VehicleLink:
             self.conn.send(self.mav.heartbeat_encode(MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, 0, 0, 0))
 
     def recv(self, timeout_s: float) -> Any | None:
-        """The next message from the target within ``timeout_s``, else None."""
+        """The next message from the target (and its signed session, once proved) within ``timeout_s``."""
         deadline = time.monotonic() + max(0.0, timeout_s)
         while True:
             self._heartbeat()
             left = deadline - time.monotonic()
             msg = self.conn.recv(min(max(0.0, left), 0.5))
             if msg is not None:
-                if msg.get_srcSystem() == self.target_system and msg.get_srcComponent() == self.target_component:
+                if msg.get_srcSystem() != self.target_system or msg.get_srcComponent() != self.target_component:
+                    self.foreign_count += 1
+                elif self.session is not None and not self.session.admits(msg):
+                    self.outside_session_count += 1
+                else:
                     return msg
-                self.foreign_count += 1
                 continue
             if time.monotonic() >= deadline:
                 return None
@@ -174,6 +218,9 @@ class VehicleLink:
         """Why the vehicle might be ignoring us, for timeout messages ('' if nothing is known)."""
         if self.conn.signed_count and not self.conn.signing:
             return " (the vehicle signs its messages and may be ignoring our unsigned ones: pass --signing-key)"
+        if self.outside_session_count:
+            return (f" ({self.outside_session_count} signed frames from outside the proved signing session were "
+                    f"ignored: a replay or a restarted stream?)")
         if self.conn.bad_signature_count:
             return f" ({self.conn.bad_signature_count} packets failed signature checks: wrong --signing-key?)"
         return ""
@@ -182,15 +229,44 @@ class VehicleLink:
         self.conn.close()
 
 
-def wait_for_autopilot(conn: MavConnection, timeout_s: float, target_system: int | None = None,
-                       log: Callable[[str], None] | None = None) -> VehicleLink:
-    """Wait for an autopilot HEARTBEAT (from ``target_system`` if given) and return its ``VehicleLink``.
+def prove_signing_session(link: VehicleLink, timeout_s: float, resend_s: float = 1.0) -> SigningSession:
+    """Challenge the target with a signed TIMESYNC (random ts1) and bind ``link`` to the stream that answers.
 
-    Raises LinkError naming what was heard instead (other systems, badly signed packets, signed traffic
-    without a key) when no suitable heartbeat arrives within ``timeout_s``.
+    Raises LinkError when no signed answer echoing ts1 arrives within ``timeout_s`` (resent every
+    ``resend_s``): whatever else the peer sends may be a recording.
+    """
+    nonce = secrets.randbits(62) + 1          # tc1 = 0 marks a request; ts1 is ours to choose
+    request = link.mav.timesync_encode(0, nonce)
+    deadline = time.monotonic() + timeout_s
+    next_send = 0.0
+    while (now := time.monotonic()) < deadline:
+        if now >= next_send:
+            link.send(request)
+            next_send = now + resend_s
+        msg = link.recv(min(deadline, next_send) - now)
+        if (msg is not None and msg.get_type() == "TIMESYNC" and msg.tc1 != 0 and msg.ts1 == nonce
+                and msg.get_signed()):
+            stamp = signature_timestamp(msg)
+            assert stamp is not None
+            link.session = SigningSession(msg.get_link_id(), msg.get_srcSystem(), msg.get_srcComponent(), stamp)
+            return link.session
+    raise LinkError(f"{link.conn.transport.description}: system {link.target_system} did not answer the signed "
+                    f"TIMESYNC challenge within {timeout_s:g} s, so nothing it sends can be proved to come from a "
+                    f"peer holding the key now (a replayed recording, or an autopilot that does not answer "
+                    f"TIMESYNC); no mission or parameter was sent")
+
+
+def wait_for_autopilot(conn: MavConnection, timeout_s: float, target_system: int | None = None,
+                       log: Callable[[str], None] | None = None,
+                       target_component: int | None = None) -> VehicleLink:
+    """Wait for an autopilot HEARTBEAT (from ``target_system``/``target_component`` if given) and return
+    its ``VehicleLink``.
+
+    Raises LinkError naming what was heard instead (other systems or components, badly signed packets,
+    signed traffic without a key) when no suitable heartbeat arrives within ``timeout_s``.
     """
     deadline = time.monotonic() + timeout_s
-    seen: dict[int, int] = {}
+    seen: dict[int, set[int]] = {}
     last_hb = 0.0
     while True:
         now = time.monotonic()
@@ -206,8 +282,9 @@ def wait_for_autopilot(conn: MavConnection, timeout_s: float, target_system: int
         if msg.autopilot == MAV_AUTOPILOT_INVALID or msg.type == MAV_TYPE_GCS:
             continue  # another ground station, a camera, ...
         sysid, compid = msg.get_srcSystem(), msg.get_srcComponent()
-        seen[sysid] = compid
-        if target_system is None or sysid == target_system:
+        seen.setdefault(sysid, set()).add(compid)
+        if (target_system is None or sysid == target_system) and (target_component is None
+                                                                  or compid == target_component):
             link = VehicleLink(conn, sysid, compid, msg.autopilot, log)
             link._last_hb = last_hb
             return link
@@ -216,9 +293,14 @@ def wait_for_autopilot(conn: MavConnection, timeout_s: float, target_system: int
         raise LinkError(f"{where}: {conn.bad_signature_count} packets arrived unsigned or with signatures that do "
                         f"not match --signing-key (wrong key?); no autopilot heartbeat accepted in {timeout_s:g} s")
     if seen:
-        others = ", ".join(str(s) for s in sorted(seen))
-        raise LinkError(f"{where}: no heartbeat from system {target_system} in {timeout_s:g} s "
-                        f"(heard autopilot system(s) {others}; choose one with --target-system)")
+        if target_component is None:
+            others = ", ".join(str(s) for s in sorted(seen))
+            raise LinkError(f"{where}: no heartbeat from system {target_system} in {timeout_s:g} s "
+                            f"(heard autopilot system(s) {others}; choose one with --target-system)")
+        heard = ", ".join(f"{s}/{c}" for s in sorted(seen) for c in sorted(seen[s]))
+        wanted = f"{'any system' if target_system is None else f'system {target_system}'} component {target_component}"
+        raise LinkError(f"{where}: no heartbeat from {wanted} in {timeout_s:g} s (heard autopilot "
+                        f"system/component {heard}; choose with --target-system and --target-component)")
     if conn.signed_count and not conn.signing:
         raise LinkError(f"{where}: the vehicle signs its messages but no --signing-key was given; "
                         f"no autopilot heartbeat accepted in {timeout_s:g} s")
@@ -227,16 +309,21 @@ def wait_for_autopilot(conn: MavConnection, timeout_s: float, target_system: int
 
 
 def connect(url: str, *, baud: int | None = None, target_system: int | None = None,
-            signing_key: bytes | None = None, heartbeat_timeout_s: float = 5.0,
-            log: Callable[[str], None] | None = None, transport: Transport | None = None) -> VehicleLink:
-    """Open ``url`` (or use ``transport``) and wait for the autopilot: the one call the CLI makes."""
+            target_component: int | None = None, signing_key: bytes | None = None,
+            heartbeat_timeout_s: float = 5.0, log: Callable[[str], None] | None = None,
+            transport: Transport | None = None) -> VehicleLink:
+    """Open ``url`` (or use ``transport``), wait for the autopilot and, with a signing key, prove the
+    signing session (``prove_signing_session``, up to ``heartbeat_timeout_s``): the one call the CLI makes."""
     if not heartbeat_timeout_s > 0:
         raise InputError(f"--heartbeat-timeout-s must be > 0, got {heartbeat_timeout_s}")
     tr = transport if transport is not None else open_transport(url, baud)
     conn = MavConnection(tr, GCS_SYSTEM_ID, GCS_COMPONENT_ID, signing_key,
                          link_id=os.getpid() & 0xFF)
     try:
-        return wait_for_autopilot(conn, heartbeat_timeout_s, target_system, log)
+        link = wait_for_autopilot(conn, heartbeat_timeout_s, target_system, log, target_component)
+        if signing_key is not None:
+            prove_signing_session(link, heartbeat_timeout_s)
+        return link
     except BaseException:
         conn.close()
         raise
