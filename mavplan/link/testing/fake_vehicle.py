@@ -29,6 +29,7 @@ from mavplan.mission.items import (CMD_NAV_WAYPOINT, FRAME_CANONICAL, FRAME_GLOB
                            MISSION_TYPE_MISSION, Mission, MissionItem)
 from mavplan.link.connection import MavConnection
 from mavplan.link.mission_protocol import item_from_message
+from mavplan.link.testing.fake_params import TimesyncAndParamList
 from mavplan.link.transport import Transport, open_transport
 
 ACCEPTED, ERROR, NO_SPACE, INVALID_SEQUENCE, DENIED, CANCELLED = 0, 1, 4, 13, 14, 15
@@ -100,7 +101,7 @@ def _stored(item: MissionItem, seq: int) -> MissionItem:
                    z_alt_m=round(float(item.z_alt_m) * 100.0) / 100.0)
 
 
-class FakeVehicle:
+class FakeVehicle(TimesyncAndParamList):
     """Runs the fake on ``transport`` in a background thread: ``start()``, ``stop()``, or use ``with``.
 
     ``mission`` (seq 0 = home placeholder) and ``fence`` are the stored lists; ``stored(mission_type)``
@@ -140,6 +141,8 @@ class FakeVehicle:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._last_hb = 0.0
+        self._boot = time.monotonic()
+        self.param_queue: list[str] = []   # PARAM_REQUEST_LIST: names still to stream
 
     # ---- life cycle -------------------------------------------------------------------------------
     @classmethod
@@ -184,7 +187,7 @@ class FakeVehicle:
     def _run(self) -> None:
         while not self._stop.is_set():
             now = time.monotonic()
-            wait = 0.05
+            wait = 0.005 if self.param_queue else 0.05
             if self.receiving:
                 wait = min(wait, max(0.0, self.last_request + self.cfg.request_interval_s - now))
             try:
@@ -207,6 +210,7 @@ class FakeVehicle:
                     self._handle(msg)
             with self.lock:
                 self._update(time.monotonic())
+                self._stream_params()
 
     def _send(self, msg: Any) -> None:
         self.conn.send(msg)
@@ -284,9 +288,11 @@ class FakeVehicle:
         elif kind == "PARAM_SET":
             self._on_param_set(msg)
         elif kind == "PARAM_REQUEST_READ":
-            name = _pname(msg.param_id)
-            if name in self.params:
-                self._param_value(name)
+            self._on_param_request_read(msg)
+        elif kind == "PARAM_REQUEST_LIST":
+            self._on_param_request_list()
+        elif kind == "TIMESYNC":
+            self._on_timesync(msg)
 
     def _on_count(self, msg: Any, peer: tuple[int, int], mtype: int) -> None:
         if self.receiving and peer != self.rx_peer:
@@ -406,3 +412,4 @@ def _pname(raw: object) -> str:
     if isinstance(raw, bytes):
         raw = raw.decode("ascii", "replace")
     return str(raw).rstrip("\x00")
+
