@@ -20,8 +20,10 @@ import numpy as np
 
 from mavplan.errors import UnsafePlanError
 from mavplan.core.geometry import arc_intersects_box, points_inside, segment_intersects_box
+from mavplan.core.obstacles import plan_problems
 from mavplan.core.scenario import Scenario
 from mavplan.core.trajectory import Trajectory
+from mavplan.plan.bounds import initial_state
 
 POS_TOL_M = 1e-4
 """Tolerance on positions (dynamics residual, goal, faces of the inflated boxes, floor)."""
@@ -61,8 +63,6 @@ def _arc_z_extremes(p0: float, v0: float, a: float, dt: float) -> tuple[tuple[fl
 
 def verify(scenario: Scenario, traj: Trajectory) -> Report:
     """Check ``traj`` against ``scenario``; see the module docstring for what is checked."""
-    from mavplan.plan.model import initial_state
-
     pl = scenario.planner
     problems: list[str] = []
     cuts: list[tuple[int, int]] = []
@@ -140,6 +140,9 @@ def verify(scenario: Scenario, traj: Trajectory) -> Report:
                 what = "segment and arc" if seg and arc else "segment" if seg else "arc"
                 problems.append(f"the {what} from step {k} to {k + 1} cuts obstacle {b}")
                 cuts.append((k, b))
+    if scenario.solids:  # polygons and cylinders: grown pieces at the steps, the real shapes between them
+        problems += plan_problems(scenario.solids, pl.safety_margin_m, pos, vel, acc, dt,
+                                  first_index=len(scenario.obstacles))[0]
     return Report(tuple(problems), tuple(cuts), tuple(arc_cuts))
 
 

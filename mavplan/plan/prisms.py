@@ -1,0 +1,194 @@
+"""Planning around polygon and cylinder obstacles (``Scenario.solids``) with HiGHS's MILP.
+
+The exact search of ``mavplan.plan.search`` branches on axis-aligned faces, one axis per node LP; a prism's
+faces couple x and y, so scenarios with solids are solved here: HiGHS's MILP on the tightened model of
+``mavplan.plan.model`` (dynamics, limits, floor/ceiling, arrival, boxes), plus, for every step k and every
+convex piece it can reach, the piece's avoidance written over its half-spaces ``n_f · p >= c_f + d``:
+
+    n_f · p_k >= c_f + d - M_f (1 - s_kf),   Σ_f s_kf >= 1,   M_f = c_f + d - min over step k's reach of n_f · p
+
+(``s`` binary, the reach box being the per-step position bounds of the model).  A piece that step k cannot
+reach needs no row; a face step k cannot get beyond has no binary; a single reachable face is a plain row.
+After each solve the plan is checked against the *real* shapes (``mavplan.core.obstacles.plan_problems``: the
+exact circle of a cylinder, the exact pieces of a polygon); a segment or arc that cuts one adds, for that step
+and piece, "steps k and k+1 both beyond one common face", the face moved out by max(d, bulge) with the arc's
+bulge ``(|n_x| a_x + |n_y| a_y + |n_z| a_z)·dt²/8`` (so the arc between two such steps misses the real piece),
+and the MILP is solved again, at most ``MAX_LAZY_ROUNDS`` times.  Like the box rule this is sufficient, not
+necessary, so a plan it cannot find is ``UnsafePlanError``, not a claim of infeasibility.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from typing import Callable
+
+import numpy as np
+from scipy import sparse
+
+from mavplan.core.obstacles import label, plan_problems
+from mavplan.core.scenario import Scenario
+from mavplan.core.shapes import Prism
+from mavplan.core.trajectory import Trajectory
+from mavplan.errors import InfeasibleError, NoSolutionError, UnsafePlanError
+from mavplan.plan import model as milp
+from mavplan.plan import solve, verify
+
+MAX_LAZY_ROUNDS = solve.MAX_LAZY_ROUNDS
+
+
+def _range(normals: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(min, max) over the box [lo, hi] (3,) of n_f · p for each normal (F, 3)."""
+    pos, neg = np.clip(normals, 0, None), np.clip(normals, None, 0)
+    return pos @ lo + neg @ hi, pos @ hi + neg @ lo
+
+
+def _bulge(normals: np.ndarray, amax: np.ndarray, dt: float) -> np.ndarray:
+    """(F,) the largest distance the arc of a step gets past its chord along each face normal."""
+    return np.abs(normals) @ amax * dt * dt / 8.0 + 1e-6
+
+
+def add_solids(scenario: Scenario, model: milp.Model, intersample: frozenset[tuple[int, int, int]] = frozenset()
+               ) -> tuple[milp.Model, int]:
+    """``model`` with the avoidance rows of every solid's grown pieces, and the (k, solid, piece) inter-sample rows.
+
+    Returns (the extended model, the number of binaries added).  Raises ``ValueError`` when a step can reach no
+    face of a piece it must avoid (then no plan exists within the bounds).
+    """
+    lay = model.layout
+    n = scenario.planner.n_steps
+    d = scenario.planner.safety_margin_m
+    amax = np.asarray(scenario.vehicle.a_max_m_s2, float)
+    cols_p = np.array([[lay.pos(k, i) for i in range(3)] for k in range(n + 1)])
+    lo, hi = model.col_lo[cols_p], model.col_hi[cols_p]
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        raise ValueError("the per-step position bounds are not finite")
+    n0 = model.A.shape[1]
+    r, c, v, rlo, rhi = [], [], [], [], []
+    n_new = 0
+
+    def row(entries: list[tuple[int, float]], low: float) -> None:
+        k = len(rlo)
+        for col, val in entries:
+            r.append(k)
+            c.append(col)
+            v.append(val)
+        rlo.append(low)
+        rhi.append(np.inf)
+
+    def avoid(steps: tuple[int, ...], normals: np.ndarray, offs: np.ndarray, what: str) -> None:
+        nonlocal n_new
+        mins = [(_range(normals, lo[k], hi[k])) for k in steps]
+        if np.any(np.all([mn >= offs for mn, _ in mins], axis=0)):
+            return  # every reachable point of the step(s) is beyond one face already
+        ok = np.all([mx >= offs for _, mx in mins], axis=0)
+        faces = np.nonzero(ok)[0]
+        if not len(faces):
+            raise ValueError(f"step {steps[0]} cannot get beyond any face of {what}")
+        one = len(faces) == 1
+        sel = []
+        for f in faces:
+            col = None if one else n0 + n_new
+            if not one:
+                n_new += 1
+                sel.append(col)
+            for (mn, _), k in zip(mins, steps):
+                big = offs[f] - mn[f]
+                if big <= 0:
+                    continue
+                ent = [(int(cols_p[k, i]), float(normals[f, i])) for i in range(3) if normals[f, i] != 0.0]
+                row(ent if one else ent + [(col, -big)], offs[f] if one else offs[f] - big)
+        if sel:
+            row([(col, 1.0) for col in sel], 1.0)
+
+    for s, solid in enumerate(scenario.solids):
+        name = label(f"obstacle {len(scenario.obstacles) + s}", solid.name)
+        for j, piece in enumerate(solid.pieces):
+            normals, offs = piece.inflated(d).faces
+            plo, phi = piece.inflated(d).bounds_m
+            near = np.nonzero(np.all((hi > plo) & (lo < phi), axis=1))[0]
+            for k in near:
+                avoid((int(k),), normals, offs, name)
+    for k, s, j in sorted(intersample):
+        if k + 1 > n:
+            continue
+        real: Prism = scenario.solids[s].pieces[j]
+        normals, offs = real.faces
+        offs = offs + np.maximum(d, _bulge(normals, amax, scenario.planner.dt_s))
+        avoid((k, k + 1), normals, offs, label(f"obstacle {len(scenario.obstacles) + s}", scenario.solids[s].name))
+
+    ncol = n0 + n_new
+    extra = sparse.csr_matrix((v, (r, c)), shape=(len(rlo), ncol))
+    a = sparse.vstack([sparse.hstack([model.A, sparse.csr_matrix((model.A.shape[0], n_new))]), extra]).tocsr()
+    return replace(
+        model, A=a,
+        cost=np.concatenate([model.cost, np.zeros(n_new)]),
+        col_lo=np.concatenate([model.col_lo, np.zeros(n_new)]),
+        col_hi=np.concatenate([model.col_hi, np.ones(n_new)]),
+        integrality=np.concatenate([model.integrality, np.ones(n_new, dtype=bool)]),
+        row_lo=np.concatenate([model.row_lo, rlo]), row_hi=np.concatenate([model.row_hi, rhi]),
+    ), n_new
+
+
+def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool = False, *,
+                     stats: Callable[[dict], None] | None = None) -> Trajectory:
+    """Plan ``scenario`` (which has solids) with HiGHS's MILP, verified against the real shapes; see the module."""
+    t0 = time.monotonic()
+    deadline = t0 + time_limit_s
+    progress = solve.Progress(quiet, f"{scenario.name}: ", t0=t0)
+    steps = solve.reachability_check(scenario)
+    boxes_only = replace(scenario, solids=())
+    box_cuts: set[tuple[int, int]] = set()
+    arc_cuts: set[tuple[int, float, int]] = set()
+    solid_cuts: set[tuple[int, int, int]] = set()
+    info: dict = {"formulation": "mavplan", "method": "HiGHS MILP (prisms)", "n_steps": scenario.planner.n_steps,
+                  "lazy_rounds": 0}
+    last = ""
+    for _round in range(MAX_LAZY_ROUNDS + 1):
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            raise NoSolutionError(f"{scenario.name}: no feasible plan found within the time limit of {time_limit_s:g} s")
+        try:
+            model = milp.build(scenario, "mavplan", arrival_steps=steps, intersample=frozenset(box_cuts),
+                               arc_cuts=frozenset(arc_cuts))
+            model, n_bin = add_solids(scenario, model, frozenset(solid_cuts))
+        except ValueError as exc:
+            if box_cuts or solid_cuts:
+                raise UnsafePlanError(f"{scenario.name}: no plan keeps both ends of the cut steps beyond one face "
+                                      f"(last: {last}); try a smaller dt_s") from None
+            raise InfeasibleError(f"{scenario.name}: infeasible before solving: {exc}") from None
+        info.update(n_cols=int(model.A.shape[1]), n_binaries=model.n_binaries, n_rows=model.n_rows,
+                    solid_binaries=n_bin)
+        started = time.monotonic()
+        res = solve.run_highs(model, remaining, progress)
+        if res.first_feasible_s is not None and info.get("first_feasible_s") is None:
+            info["first_feasible_s"] = started - t0 + res.first_feasible_s
+        if res.status == "infeasible" and (box_cuts or solid_cuts):
+            raise UnsafePlanError(f"{scenario.name}: every plan found cuts an obstacle between steps and none keeps "
+                                  f"both ends of the cut steps beyond one face (last: {last}); try a smaller dt_s")
+        solve._raise_for(scenario, res, time_limit_s)
+        traj = solve.to_trajectory(scenario, model, res, "optimal" if res.status == "optimal" else "feasible",
+                                   time.monotonic() - t0)
+        rep = verify.verify(boxes_only, traj)
+        problems, cuts = plan_problems(scenario.solids, scenario.planner.safety_margin_m, traj.pos_m, traj.vel_m_s,
+                                       traj.acc_m_s2, traj.dt_s, first_index=len(scenario.obstacles))
+        if rep.ok and not problems:
+            info.update(objective=traj.objective, gap=traj.mip_gap, status=traj.status,
+                        solve_time_s=traj.solve_time_s,
+                        proof_s=traj.solve_time_s if traj.status == "optimal" else None)
+            if stats is not None:
+                stats(info)
+            return traj
+        solid_only_cuts = len(problems) == len({(k, s) for k, s, _ in cuts})
+        new = (set(rep.cuts) - box_cuts, set(rep.arc_cuts) - arc_cuts, set(cuts) - solid_cuts)
+        if (rep.problems and not rep.only_between_steps) or not solid_only_cuts or not any(new):
+            raise UnsafePlanError(f"{scenario.name}: plan fails the safety verification: "
+                                  f"{(list(rep.problems) + problems)[0]}")
+        last = (list(rep.problems) + problems)[0]
+        progress.say(f"{sum(map(len, new))} step(s) cut an obstacle or the floor/ceiling between samples; "
+                     "adding inter-sample constraints and solving again", force=True)
+        box_cuts |= new[0]
+        arc_cuts |= new[1]
+        solid_cuts |= new[2]
+        info["lazy_rounds"] += 1
+    raise UnsafePlanError(f"{scenario.name}: plan still cuts an obstacle between steps after {MAX_LAZY_ROUNDS} rounds")
