@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -11,10 +12,11 @@ import pytest
 from mavplan.mission import items as mi
 from mavplan.errors import InputError, UnsafePlanError
 from mavplan.core.geometry import points_inside, segment_intersects_box
-from mavplan.mission.build import (MissionOptions, _corner_detour, build_mission, mission_enu, mission_from_plan_file,
+from mavplan.mission.build import (MissionOptions, build_mission, mission_enu, mission_from_plan_file,
                              plan_mission, positional_items, select_waypoints)
 from mavplan.core.scenario import Box, Origin
 from mavplan.core.trajectory import plan_to_json
+from mavplan.mission.waypoints import _corner_detour
 
 from synthetic_mission import dense_trajectory, distance_to_polyline, integrate, swerve
 
@@ -237,10 +239,11 @@ def test_takeoff_lead_in_brings_the_aircraft_onto_the_start_heading():
     build = plan_mission(scenario, traj, MissionOptions(takeoff=True))
     m = build.mission
     assert m.items[1].command == mi.CMD_NAV_TAKEOFF and m.items[1].z_alt_m == pytest.approx(20.0, abs=0.01)
+    assert (m.items[1].x_lat_e7, m.items[1].y_lon_e7) == (0, 0)  # "here": ArduPlane ignores a take-off's lat/lon
     enu = mission_enu(m, scenario.origin)
-    lead = enu[1:4]  # after the take-off item: three lead-in points, then the start
+    lead = enu[0:3]  # three lead-in points, then the start
     start = np.array(scenario.start_pos_m)
-    np.testing.assert_allclose(enu[4], start, atol=0.01)
+    np.testing.assert_allclose(enu[3], start, atol=0.01)
     assert float(np.linalg.norm((start - lead[0])[:2])) == pytest.approx(400.0, abs=0.01)
     heading = (start - lead)[:, :2] / np.linalg.norm((start - lead)[:, :2], axis=1)[:, None]
     np.testing.assert_allclose(heading, np.tile([1.0, 0.0], (3, 1)), atol=1e-4)  # along the start velocity (degE7: mm)
@@ -335,11 +338,40 @@ def test_non_finite_trajectory_and_null_island_are_refused():
         build_mission(scenario, dataclasses.replace(traj, pos_m=far))
 
 
-def test_mission_from_plan_file(tmp_path):
+def test_mission_from_plan_file_is_built_with_the_options_it_was_exported_with(tmp_path):
     scenario, traj = swerve()
+    land = MissionOptions(end="land", spacing_s=2.0)
     f = tmp_path / "plan.json"
+    f.write_text(plan_to_json(scenario, traj, land.to_dict()))
+    m = mission_from_plan_file(f)
+    assert m == build_mission(scenario, traj, land) and m.items[-1].command == mi.CMD_NAV_LAND
+    assert m != build_mission(scenario, traj)  # not the default (loiter) mission
+    assert mission_from_plan_file(f, MissionOptions()) == build_mission(scenario, traj)  # explicit options win
+    px4 = mission_from_plan_file(f, autopilot="px4")
+    assert px4 == build_mission(scenario, traj, dataclasses.replace(land, autopilot="px4"))
+
+
+def test_plan_file_without_mission_options_is_refused_unless_options_are_given(tmp_path):
+    scenario, traj = swerve()
+    f = tmp_path / "old.json"
     f.write_text(plan_to_json(scenario, traj))
-    assert mission_from_plan_file(f) == build_mission(scenario, traj)
+    with pytest.raises(InputError, match="old.json: carries no mission_options"):
+        mission_from_plan_file(f)
+    assert mission_from_plan_file(f, MissionOptions()) == build_mission(scenario, traj)
+
+
+def test_mission_options_round_trip_through_json_and_bad_ones_name_the_key(tmp_path):
+    o = MissionOptions(end="land", takeoff=True, tolerance_m=0.5, spacing_s=None, fence=True)
+    assert MissionOptions.from_dict(json.loads(json.dumps(o.to_dict()))) == o
+    assert MissionOptions.from_dict({}) == MissionOptions()
+    with pytest.raises(InputError, match="unknown mission option 'ends'"):
+        MissionOptions.from_dict({"ends": "land"})
+    with pytest.raises(InputError, match=r"p.json: mission_options\.end behaviour must be one of"):
+        MissionOptions.from_dict({"end": "crash"}, "p.json: mission_options")
+    with pytest.raises(InputError, match=r"mission_options\.takeoff must be true or false"):
+        MissionOptions.from_dict({"takeoff": "yes"})
+    with pytest.raises(InputError, match="expected an object"):
+        MissionOptions.from_dict([1, 2])
 
 
 # ------------------------------------------------------------------------------- the paper missions

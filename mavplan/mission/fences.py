@@ -1,0 +1,91 @@
+"""The fence a mission carries: the obstacles as exclusion polygons, the ceiling as an altitude fence, and
+the ArduPlane parameters without which ArduPlane ignores both (``FENCE_ENABLE``, ``FENCE_TYPE``,
+``FENCE_ACTION``, ``FENCE_ALT_MAX``; names, bits and values from ArduPilot's ``libraries/AC_Fence/AC_Fence.cpp``
+and ``AC_Fence.h``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mavplan.core.geodesy import deg_to_e7, enu_to_geodetic
+from mavplan.core.geometry import segment_intersects_box
+from mavplan.core.scenario import Box, Scenario
+from mavplan.mission import items as mi
+from mavplan.mission.items import fence_polygon_items
+from mavplan.mission.legs import ring_conflict
+
+# AC_Fence.h: FENCE_TYPE bits
+FENCE_TYPE_ALT_MAX = 1
+FENCE_TYPE_POLYGON = 4
+FENCE_ACTION_RTL = 1
+"""Plane's FENCE_ACTION 1 (RTL), also ArduPilot's default: the breach action of the fences mavplan writes."""
+FENCE_ALT_MAX_RANGE_M = (10.0, 1000.0)
+"""FENCE_ALT_MAX's documented range (AC_Fence.cpp)."""
+
+
+@dataclass(frozen=True)
+class Fence:
+    """``items``: MISSION_TYPE_FENCE items; ``params``: the ArduPlane parameters that make them act (empty when
+    nothing is fenced); ``notes``: one line per box left out, and one when the fence protects nothing."""
+
+    items: tuple[mi.MissionItem, ...]
+    params: tuple[tuple[str, float], ...]
+    notes: tuple[str, ...]
+
+
+def build_fence(scenario: Scenario, flown_m: np.ndarray, loiter_center_m: np.ndarray | None = None,
+                loiter_radius_m: float | None = None) -> Fence:
+    """The fence for a mission flying the legs ``flown_m`` (F, 3) (and the loiter circle, if any).
+
+    Polygons: ``fence_items``.  Altitude: the scenario's ``ceiling_z_m`` (metres above home, as FENCE_ALT_MAX
+    is) when it has one inside FENCE_ALT_MAX's range.  FENCE_TYPE holds the bits of what is there,
+    FENCE_ENABLE 1 turns it on, FENCE_ACTION 1 returns to launch on a breach.
+    """
+    items, left_out = fence_items(scenario, flown_m, loiter_center_m, loiter_radius_m)
+    notes = [f"fence: {label} left out: the mission flies over it, and a fence is 2-D" for label in left_out]
+    fence_type = FENCE_TYPE_POLYGON if items else 0
+    params: list[tuple[str, float]] = []
+    ceiling = scenario.planner.ceiling_z_m
+    if ceiling is not None:
+        lo, hi = FENCE_ALT_MAX_RANGE_M
+        if lo <= ceiling <= hi:
+            fence_type |= FENCE_TYPE_ALT_MAX
+            params.append(("FENCE_ALT_MAX", float(ceiling)))
+        else:
+            notes.append(f"fence: the ceiling {ceiling:g} m is outside FENCE_ALT_MAX's {lo:g}-{hi:g} m: no altitude fence")
+    if fence_type == 0:
+        why = "every box is left out" if scenario.obstacles else "the scenario has no box"
+        notes.append(f"fence: protects nothing ({why} and there is no ceiling): no fence parameters written")
+        return Fence(items=items, params=(), notes=tuple(notes))
+    params = [("FENCE_ENABLE", 1.0), ("FENCE_TYPE", float(fence_type)), ("FENCE_ACTION", float(FENCE_ACTION_RTL)),
+              *params]
+    return Fence(items=items, params=tuple(params), notes=tuple(notes))
+
+
+def fence_items(scenario: Scenario, flown_m: np.ndarray,
+                loiter_center_m: np.ndarray | None = None,
+                loiter_radius_m: float | None = None) -> tuple[tuple[mi.MissionItem, ...], tuple[str, ...]]:
+    """Exclusion polygons (MISSION_TYPE_FENCE items) of the real box footprints, and the boxes left out.
+
+    A fence is 2-D: a box whose inflated footprint any flown leg (F, 3) or the loiter circle crosses in
+    plan view would be "breached" by the mission itself (it flies over the box), so it is left out.
+    """
+    polygons = []
+    left_out = []
+    m = scenario.planner.safety_margin_m
+    for i, box in enumerate(scenario.obstacles):
+        tall = Box((box.min_m[0] - m, box.min_m[1] - m, -1e9), (box.max_m[0] + m, box.max_m[1] + m, 1e9))
+        crossed = any(segment_intersects_box(a, b, tall) for a, b in zip(flown_m[:-1], flown_m[1:]))
+        if not crossed and loiter_center_m is not None and loiter_radius_m is not None:
+            crossed = ring_conflict(np.asarray(loiter_center_m), loiter_radius_m, 0.0, (tall,), disc=False) is not None
+        if crossed:
+            left_out.append(f"obstacles[{i}]" + (f" ({box.name})" if box.name else ""))
+            continue
+        corners = np.array([[box.min_m[0], box.min_m[1], 0.0], [box.max_m[0], box.min_m[1], 0.0],
+                            [box.max_m[0], box.max_m[1], 0.0], [box.min_m[0], box.max_m[1], 0.0]])
+        geo = enu_to_geodetic(scenario.origin, corners)
+        polygons.append([(deg_to_e7(lat), deg_to_e7(lon)) for lat, lon, _ in geo])
+    return fence_polygon_items(polygons), tuple(left_out)

@@ -1,0 +1,119 @@
+"""The ArduPlane parameters a mission needs, derived from the plan (the ``.parm`` file's values).
+
+Names are ArduPlane 4.5/4.6's (checked against ArduPilot's parameter sources: Plane ``Parameters.cpp``,
+``AP_TECS.cpp``, ``AP_L1_Control.cpp``, ``AC_Fence.cpp``).  ``param_notes`` gives the reason for every value
+outside ArduPilot's documented range, for the ``.parm`` comment.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mavplan.core.scenario import Scenario
+from mavplan.mission.options import EndBehaviour
+from mavplan.mission.waypoints import Selection
+
+L1_DAMPING = 0.75
+"""ArduPlane's default NAVL1_DAMPING, which the NAVL1_PERIOD rule assumes (and leaves unchanged)."""
+PITCH_HEADROOM_DEG = 7.0
+"""TECS_PITCH_MAX above the steepest planned flight-path angle (``ardupilot_params``)."""
+HDEM_TCONST_DOC_MIN_S = 1.0
+"""The lower end of TECS_HDEM_TCONST's documented range (AP_TECS.cpp: 1.0–5.0 s)."""
+HDEM_TCONST_MIN_S = 0.5
+"""The smallest TECS_HDEM_TCONST written: below the documented range on purpose (``param_notes``)."""
+
+
+def _round_up(x: float, step: float) -> float:
+    return math.ceil(x / step - 1e-9) * step
+
+
+def _steepest_climb_deg(path: np.ndarray, t: np.ndarray, window_s: float = 1.0) -> float:
+    """Steepest climb angle (deg) of the polyline ``path`` (P, 3) over chords spanning ≥ ``window_s`` of ``t`` (P,).
+
+    A window rather than each piece: a corner-detour point splits a step into two short pieces whose
+    slopes say nothing about what the aircraft must climb.
+    """
+    best = 0.0
+    j = 0
+    for i in range(len(path)):
+        j = max(j, i + 1)
+        while j < len(path) - 1 and t[j] - t[i] < window_s - 1e-9:
+            j += 1
+        if j >= len(path):
+            break
+        d = path[j] - path[i]
+        best = max(best, math.degrees(math.atan2(float(d[2]), float(np.hypot(d[0], d[1])))))
+    return best
+
+def ardupilot_params(scenario: Scenario, sel: Selection, wp_radius_m: int, loiter_radius_m: float | None,
+                     end: EndBehaviour) -> tuple[tuple[str, float], ...]:
+    """ArduPlane parameters the mission needs, derived from the plan (names of ArduPlane 4.5 and later).
+
+    Fitted to ArduPlane 4.5/4.6 (AIRSPEED_CRUISE and RTL_ALTITUDE are the 4.5 names of TRIM_ARSPD_CM and
+    ALT_HOLD_RTL).  In SITL on paper scenario 2 ArduPlane's defaults (AIRSPEED_CRUISE 22, WP_RADIUS 50,
+    NAVL1_PERIOD 15, TECS_HDEM_TCONST 3) flew 4.3 m inside a real box; AIRSPEED_CRUISE = the mean planned
+    speed, WP_RADIUS 5, NAVL1_PERIOD 6, TECS_HDEM_TCONST 0.5, TECS_SPDWEIGHT 0.5 stayed 2.3 m clear.
+    The rules below reproduce those values for 1 s waypoint spacing and scale them with the plan:
+
+    * AIRSPEED_CRUISE: mean planned speed (TECS holds it; the plan has no wind).
+    * AIRSPEED_MAX: at least the fastest planned speed, so ArduPlane does not clamp the cruise speed.
+    * WP_RADIUS: the median fitted acceptance radius (it also caps the L1 turn anticipation, so corners
+      are not cut).
+    * NAVL1_PERIOD: proportional to the median leg time, 6 s per second of leg (L1 distance ≈ 1.4 legs at
+      NAVL1_DAMPING 0.75), within 5–20 s.
+    * TECS_HDEM_TCONST: the height-demand filter lags a climb of rate w by w·τ; τ is chosen so the lag at
+      the steepest planned climb or sink is at most a quarter of the safety margin, within 0.5–3 s
+      (ArduPilot documents 1–5 s; 0.5 s was flown in SITL without trouble).
+    * TECS_SPDWEIGHT 0.5: favour height over airspeed (the boxes' tops make height the critical axis).
+    * TECS_CLMB_MAX / TECS_SINK_MAX: at least 1.2 × the steepest planned climb / sink (default 5 m/s),
+      so TECS does not clip the planned height profile.  The airframe must be able to do it.
+    * TECS_PITCH_MAX: the steepest planned flight-path angle + PITCH_HEADROOM_DEG (the angle of attack and
+      room to catch up), at least ArduPlane's 15°, at most 45°; PTCH_LIM_MAX_DEG is raised to it when above
+      its default 20° (TECS takes the smaller of the two).  With 15° a 14° planned climb was flown
+      pitch-limited and ran 8 m low into a box; the aircraft itself climbs 14° at 14 m/s on 32 % throttle.
+    * WP_LOITER_RAD: the loiter radius (loiter end, and the loiter at home after RTL).
+    * RTL_ALTITUDE -1 (RTL end): return at the current height, the leg that was checked against the boxes.
+    """
+    path, t = sel.path_m, sel.t_s
+    vel = np.diff(path, axis=0) / np.diff(t)[:, None]
+    speed = np.linalg.norm(vel, axis=1)
+    cruise = sel.cruise_m_s
+    leg_t = float(np.median(np.diff(t[sel.index])))
+    climb = max(float(np.max(vel[:, 2])), 0.0)
+    sink = max(float(-np.min(vel[:, 2])), 0.0)
+    steep = max(climb, sink, 1e-6)
+    margin = scenario.planner.safety_margin_m
+    tconst = min(max(0.25 * margin / steep, HDEM_TCONST_MIN_S), 3.0)
+    params: list[tuple[str, float]] = [
+        ("AIRSPEED_CRUISE", cruise),
+        ("AIRSPEED_MAX", float(max(math.ceil(float(np.max(speed))), math.ceil(cruise)))),
+        ("WP_RADIUS", float(wp_radius_m)),
+        ("NAVL1_PERIOD", min(max(round(2 * 6.0 * leg_t) / 2, 5.0), 20.0)),
+        ("TECS_HDEM_TCONST", math.floor(tconst * 10) / 10),
+        ("TECS_SPDWEIGHT", 0.5),
+        ("TECS_CLMB_MAX", max(5.0, _round_up(1.2 * climb, 0.5))),
+        ("TECS_SINK_MAX", max(5.0, _round_up(1.2 * sink, 0.5))),
+    ]
+    gamma_deg = _steepest_climb_deg(path, t)
+    pitch_max = float(min(max(math.ceil(gamma_deg + PITCH_HEADROOM_DEG), 15), 45))
+    params.append(("TECS_PITCH_MAX", pitch_max))
+    if pitch_max > 20.0:
+        params.append(("PTCH_LIM_MAX_DEG", pitch_max))
+    if loiter_radius_m is not None:
+        params.append(("WP_LOITER_RAD", float(round(abs(loiter_radius_m)))))
+    if end == "rtl":
+        params.append(("RTL_ALTITUDE", -1.0))
+    return tuple(params)
+
+
+def param_notes(params: tuple[tuple[str, float], ...]) -> tuple[str, ...]:
+    """One line per parameter whose value lies outside ArduPilot's documented range, saying why."""
+    notes = []
+    value = dict(params).get("TECS_HDEM_TCONST")
+    if value is not None and value < HDEM_TCONST_DOC_MIN_S:
+        notes.append(f"TECS_HDEM_TCONST {value:g} is below ArduPilot's documented 1.0-5.0 s on purpose: the height "
+                     f"demand filter lags a climb by rate x time constant, and with the default 3 s ArduPlane SITL ran "
+                     f"~5 m low into a box on paper-2; 0.5 s flew clear (docs/mission.md)")
+    return tuple(notes)
