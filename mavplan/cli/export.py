@@ -7,6 +7,10 @@ Interface used by ``cli/plan.py``:
   mission_from_args(args, scenario, traj) -> Mission
   render_mission_outputs(args, mission, scenario, traj) -> {path: text}
   write_mission_outputs(args, mission, scenario, traj)
+  plan_json_text(args, scenario, traj) -> str       the plan.json, carrying the mission options used
+
+A mission option not given on the command line takes its default, or for ``mavplan export`` the value the
+plan.json was exported with (its ``"mission_options"``), so exporting a saved plan again gives its mission.
 """
 
 from __future__ import annotations
@@ -14,19 +18,33 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
-from mavplan.errors import InputError
 from mavplan.core.files import check_writable, write_atomic
+from mavplan.core.scenario import Scenario
+from mavplan.core.trajectory import Trajectory, plan_to_json
+from mavplan.errors import InputError
+from mavplan.io import geojson, parm, qgc_plan, wpl
+from mavplan.mission.build import plan_mission
+from mavplan.mission.home import AUTOPILOTS, has_home_row
+from mavplan.mission.items import Mission
+from mavplan.mission.options import END_BEHAVIOURS, MissionOptions
+from mavplan.mission.params import param_notes
+from mavplan.mission.saved import load_saved_plan
 
 OUTPUTS = ("waypoints", "plan", "geojson", "params")
+_DEFAULTS = MissionOptions()
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("export", help="turn a saved plan (plan.json) into mission files",
                        description="Build the MAVLink mission of a plan saved by `mavplan plan --json` and "
                        "write it as .waypoints, .plan, GeoJSON and an ArduPilot parameter file, "
-                       "without solving again.")
+                       "without solving again. Mission options not given are those the plan.json was "
+                       "exported with.")
     p.add_argument("plan_json", metavar="PLAN.json", help="a plan written by `mavplan plan --json`")
+    p.add_argument("--json", metavar="FILE",
+                   help="write the plan again, carrying these mission options (for `validate` and `upload`)")
     p.add_argument("--quiet", action="store_true", help="no summary on stderr")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     add_mission_arguments(p)
@@ -34,47 +52,49 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def add_mission_arguments(p: argparse.ArgumentParser) -> None:
+    """The mission outputs and options; every option defaults to None = "not given" (``options_from_args``)."""
     g = p.add_argument_group("mission files")
     g.add_argument("--waypoints", metavar="FILE", help="write the mission as QGC WPL 110 (.waypoints)")
     g.add_argument("--plan", metavar="FILE", help="write the mission as a QGroundControl .plan")
     g.add_argument("--geojson", metavar="FILE", help="write path, waypoints and obstacles as GeoJSON")
     g.add_argument("--params", metavar="FILE", help="write the ArduPlane parameters the mission needs (.parm)")
     g = p.add_argument_group("mission options")
-    g.add_argument("--autopilot", choices=["ardupilot", "px4"], default="ardupilot",
+    g.add_argument("--autopilot", choices=list(AUTOPILOTS), default=None,
                    help="ardupilot (home at seq 0, default) or px4 (no home item)")
-    g.add_argument("--end", choices=["loiter", "rtl", "land"], default="loiter",
+    g.add_argument("--end", choices=list(END_BEHAVIOURS), default=None,
                    help="after the goal: loiter there (default), return to launch, or land at home")
-    g.add_argument("--takeoff", action="store_true",
+    g.add_argument("--takeoff", action="store_true", default=None,
                    help="start with NAV_TAKEOFF and a lead-in onto the start point, heading and height")
-    g.add_argument("--lead-in-m", type=float, default=400.0, metavar="M", help="lead-in length (default 400 m)")
+    g.add_argument("--lead-in-m", type=float, default=None, metavar="M",
+                   help=f"lead-in length (default {_DEFAULTS.lead_in_m:g} m)")
     g.add_argument("--takeoff-alt-m", type=float, default=None, metavar="M",
                    help="take-off climb height above home (default max(start height, 20 m))")
     g.add_argument("--tolerance-m", type=float, default=None, metavar="M",
                    help="largest distance of a leg from the planned trajectory (default: the safety margin)")
-    g.add_argument("--spacing-s", type=float, default=1.0, metavar="S",
-                   help="largest planned time between waypoints (default 1 s; 0: no limit, fewest waypoints)")
+    g.add_argument("--spacing-s", type=float, default=None, metavar="S",
+                   help=f"largest planned time between waypoints (default {_DEFAULTS.spacing_s:g} s; "
+                   "0: no limit, fewest waypoints)")
     g.add_argument("--acceptance-radius-m", type=float, default=None, metavar="M",
                    help="param2 of every waypoint (default: fitted to the spacing)")
     g.add_argument("--loiter-radius-m", type=float, default=None, metavar="M",
                    help="loiter radius at the goal (default: from the arrival speed at 30° bank)")
     g.add_argument("--speed-step-m-s", type=float, default=None, metavar="V",
                    help="add DO_CHANGE_SPEED where the planned speed changes by more than V")
-    g.add_argument("--max-items", type=int, default=650, metavar="N",
-                   help="refuse missions with more items than the autopilot holds (default 650)")
-    g.add_argument("--fence", action="store_true",
-                   help="add the obstacles as exclusion fence polygons (boxes the mission flies over are left out)")
+    g.add_argument("--max-items", type=int, default=None, metavar="N",
+                   help=f"refuse missions with more items than the autopilot holds (default {_DEFAULTS.max_items})")
+    g.add_argument("--fence", action="store_true", default=None,
+                   help="add the obstacles as exclusion fence polygons (boxes the mission flies over are left "
+                   "out) and the ceiling as an altitude fence, with the FENCE_* parameters that enable them")
 
 
-def options_from_args(args: argparse.Namespace):
-    """The ``MissionOptions`` the command line asks for (checked: raises ``InputError``)."""
-    from mavplan.mission.build import MissionOptions
+_OPTION_ARGS = ("autopilot", "end", "takeoff", "lead_in_m", "takeoff_alt_m", "tolerance_m", "spacing_s",
+                "acceptance_radius_m", "loiter_radius_m", "speed_step_m_s", "max_items", "fence")
 
-    o = MissionOptions(
-        autopilot=args.autopilot, end=args.end, takeoff=args.takeoff, lead_in_m=args.lead_in_m,
-        takeoff_alt_m=args.takeoff_alt_m, tolerance_m=args.tolerance_m, spacing_s=args.spacing_s,
-        acceptance_radius_m=args.acceptance_radius_m, loiter_radius_m=args.loiter_radius_m,
-        speed_step_m_s=args.speed_step_m_s, max_items=args.max_items, fence=args.fence,
-    )
+
+def options_from_args(args: argparse.Namespace, base: MissionOptions = _DEFAULTS) -> MissionOptions:
+    """The ``MissionOptions`` the command line asks for, ``base``'s where it says nothing (checked)."""
+    given = {name: getattr(args, name) for name in _OPTION_ARGS if getattr(args, name, None) is not None}
+    o = MissionOptions(**{**base.to_dict(), **given})
     try:
         o.check()
     except InputError as exc:
@@ -82,7 +102,7 @@ def options_from_args(args: argparse.Namespace):
     return o
 
 
-def _as_option_error(exc: InputError, options) -> InputError:
+def _as_option_error(exc: InputError, options: MissionOptions) -> InputError:
     """"tolerance_m must be ..." -> "--tolerance-m must be ...": name the option the user typed."""
     field, _, rest = str(exc).partition(" ")
     if field in options.__dataclass_fields__:
@@ -90,14 +110,14 @@ def _as_option_error(exc: InputError, options) -> InputError:
     return exc
 
 
-def check_mission_outputs(args: argparse.Namespace) -> None:
+def check_mission_outputs(args: argparse.Namespace, base: MissionOptions = _DEFAULTS) -> None:
     """Refuse bad options and outputs that exist (without --force) before any long work."""
-    options_from_args(args)
+    options = options_from_args(args, base)
     paths = [getattr(args, name) for name in OUTPUTS if getattr(args, name)]
     resolved = [Path(p).resolve() for p in paths]
     if len(set(resolved)) != len(resolved):
         raise InputError("two mission outputs name the same file")
-    if args.params and args.autopilot != "ardupilot":
+    if args.params and not has_home_row(options.autopilot):
         raise InputError("--params writes ArduPilot parameters; it needs --autopilot ardupilot")
     for p in paths:
         check_writable(p, args.force)
@@ -107,11 +127,10 @@ def wants_mission(args: argparse.Namespace) -> bool:
     return any(getattr(args, name) for name in OUTPUTS)
 
 
-def mission_from_args(args: argparse.Namespace, scenario, traj):
+def mission_from_args(args: argparse.Namespace, scenario: Scenario, traj: Trajectory,
+                      base: MissionOptions = _DEFAULTS) -> Mission:
     """Build the mission; its notes (e.g. boxes left out of the fence) go to stderr."""
-    from mavplan.mission.build import plan_mission
-
-    options = options_from_args(args)
+    options = options_from_args(args, base)
     try:
         build = plan_mission(scenario, traj, options)
     except InputError as exc:  # an option that does not fit this scenario (e.g. a take-off above its ceiling)
@@ -126,35 +145,49 @@ def mission_from_args(args: argparse.Namespace, scenario, traj):
     return build.mission
 
 
-def render_mission_outputs(args: argparse.Namespace, mission, scenario, traj) -> dict[str, str]:
+def render_mission_outputs(args: argparse.Namespace, mission: Mission, scenario: Scenario,
+                           traj: Trajectory) -> dict[str, str]:
     """The text of every mission file asked for, by path (nothing is written)."""
-    from mavplan.io import formats
-
     texts: dict[str, str] = {}
     if args.waypoints:
-        texts[args.waypoints] = formats.write_waypoints(mission)
+        texts[args.waypoints] = wpl.write_waypoints(mission)
     if args.plan:
-        texts[args.plan] = formats.write_plan(mission)
+        texts[args.plan] = qgc_plan.write_plan(mission)
     if args.geojson:
-        texts[args.geojson] = formats.write_geojson(mission, scenario, traj)
+        texts[args.geojson] = geojson.write_geojson(mission, scenario, traj)
     if args.params:
-        texts[args.params] = formats.write_params(mission, comment=f"scenario {scenario.name} ({scenario.source})")
+        comment = "\n".join([f"scenario {scenario.name} ({scenario.source})", *param_notes(mission.params)])
+        texts[args.params] = parm.write_params(mission, comment=comment)
     return texts
 
 
-def write_mission_outputs(args: argparse.Namespace, mission, scenario, traj) -> None:
+def write_mission_outputs(args: argparse.Namespace, mission: Mission, scenario: Scenario, traj: Trajectory) -> None:
     texts = render_mission_outputs(args, mission, scenario, traj)
     for path, text in texts.items():  # everything is rendered before the first file is written
         write_atomic(path, text, force=args.force)
 
 
-def run(args: argparse.Namespace) -> int:
-    from mavplan.mission.build import load_checked_plan
+def plan_json_text(args: argparse.Namespace, scenario: Scenario, traj: Trajectory,
+                   base: MissionOptions = _DEFAULTS) -> str:
+    """The ``plan.json`` of ``traj``, carrying the mission options of this command line (``mission_options``)."""
+    return plan_to_json(scenario, traj, options_from_args(args, base).to_dict())
 
-    if not wants_mission(args):
-        raise InputError("nothing to write: give at least one of --waypoints, --plan, --geojson, --params")
-    check_mission_outputs(args)
-    scenario, traj = load_checked_plan(args.plan_json)
-    mission = mission_from_args(args, scenario, traj)
-    write_mission_outputs(args, mission, scenario, traj)
+
+def run(args: argparse.Namespace) -> int:
+    if not (wants_mission(args) or args.json):
+        raise InputError("nothing to write: give at least one of --waypoints, --plan, --geojson, --params, --json")
+    saved = load_saved_plan(args.plan_json)
+    base = saved.options or _DEFAULTS  # a plan.json without options: the command line's (explicit) options
+    check_mission_outputs(args, base)
+    if args.json:
+        if Path(args.json).resolve() in {Path(getattr(args, n)).resolve() for n in OUTPUTS if getattr(args, n)}:
+            raise InputError("two outputs name the same file: --json and a mission output")
+        check_writable(args.json, args.force)
+    scenario, traj = saved.scenario, saved.trajectory
+    mission = mission_from_args(args, scenario, traj, base)
+    texts: dict[str, Any] = render_mission_outputs(args, mission, scenario, traj)
+    if args.json:
+        texts[args.json] = plan_json_text(args, scenario, traj, base)
+    for path, text in texts.items():  # everything is rendered before the first file is written
+        write_atomic(path, text, force=args.force)
     return 0

@@ -33,7 +33,6 @@ def run(args: argparse.Namespace) -> int:
     from mavplan.errors import InputError
     from mavplan.core.scenario import load_scenario
     from mavplan.plan.solve import plan
-    from mavplan.core.trajectory import plan_to_json
 
     if not args.time_limit > 0:
         raise InputError(f"--time-limit must be > 0 s, got {args.time_limit}")
@@ -66,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
         mission = mission or export.mission_from_args(args, scenario, traj)
         outputs.update(export.render_mission_outputs(args, mission, scenario, traj))
     if args.json:
-        outputs[args.json] = plan_to_json(scenario, traj)
+        outputs[args.json] = export.plan_json_text(args, scenario, traj)  # carries the mission options
     if args.plot:
         from mavplan.plot.plan_plot import plot_plan
 

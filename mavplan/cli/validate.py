@@ -68,10 +68,11 @@ def _load(args: argparse.Namespace) -> tuple[Any, Any, Any]:
         traj = plan(scenario, time_limit_s=args.time_limit, quiet=True)
         return scenario, build_mission(scenario, traj), traj
     if suffix == ".json":
-        from mavplan.mission.build import build_mission, load_checked_plan
+        from mavplan.mission.build import build_mission, load_saved_plan
 
-        planned_for, traj = load_checked_plan(path)
-        mission = build_mission(planned_for, traj)
+        saved = load_saved_plan(path)  # its mission as exported: built with the options the file carries
+        planned_for, traj = saved.scenario, saved.trajectory
+        mission = build_mission(planned_for, traj, saved.options_for())
         scenario = load_scenario(args.scenario) if args.scenario else planned_for
         return scenario, mission, traj
     if not args.scenario:
