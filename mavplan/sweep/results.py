@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -125,10 +126,10 @@ class ResultsFile:
         """Append rows and flush them to disk (what finished survives an interrupt)."""
         if not self.path.exists():
             self.start()
+        raw = self.path.read_bytes()
+        if raw and not raw.endswith(b"\n"):  # a row cut short by an interrupt: drop it before appending
+            os.truncate(self.path, raw.rfind(b"\n") + 1)
         with open(self.path, "a", encoding="utf-8", newline="") as fh:
-            data = self.path.stat().st_size
-            if data and not self.path.read_bytes().endswith(b"\n"):
-                fh.write("\n")  # after a cut-short row: start a fresh line (reading drops the broken one)
             fh.write(_text(rows, header=False))
             fh.flush()
 

@@ -30,7 +30,7 @@ from mavplan.validate import ValidationReport
 
 FLOOR_M = 0.5
 """Default least clearance every validation flight must keep to every real box (metres)."""
-ROUNDS = 4
+ROUNDS = 6
 """Default number of plan-and-fly rounds."""
 
 
