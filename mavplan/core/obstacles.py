@@ -10,6 +10,7 @@ the file and the obstacle.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any, Iterable
 
 import numpy as np
@@ -119,6 +120,15 @@ def check_clear(solids: Iterable[tuple[str, Solid]], margin_m: float, points: di
                                  "grown by the safety margin")
 
 
+def with_solids(scenario: Any, solids: Iterable[Solid], source: str) -> Any:
+    """``scenario`` (a ``Scenario``) with ``solids`` added, e.g. from ``--obstacles FILE`` (``source``); refuses a
+    start or goal inside one of them grown by the margin, naming the file and the obstacle."""
+    new = tuple(solids)
+    check_clear([(f"obstacle {i}", s) for i, s in enumerate(new)], scenario.planner.safety_margin_m,
+                {"start.pos_m": scenario.start_pos_m, "goal.pos_m": scenario.goal_pos_m}, source)
+    return replace(scenario, solids=tuple(scenario.solids) + new)
+
+
 def plan_problems(solids: tuple[Solid, ...], margin_m: float, pos_m: np.ndarray, vel_m_s: np.ndarray,
                   acc_m_s2: np.ndarray, dt_s: float, first_index: int = 0
                   ) -> tuple[list[str], list[tuple[int, int, int]]]:
@@ -167,4 +177,4 @@ def solid_to_dict(solid: Solid) -> dict[str, Any]:
 
 
 __all__ = ["Cylinder", "PolygonPrism", "Prism", "Solid", "check_clear", "is_solid_table", "parse_solid",
-           "pieces", "plan_problems", "solid_to_dict"]
+           "pieces", "plan_problems", "solid_to_dict", "with_solids"]
