@@ -7,7 +7,8 @@ import json
 
 import pytest
 
-from mavplan.io import formats
+from mavplan.io.mission_file import read_mission
+from mavplan.io.parm import read_params
 from mavplan.cli import main
 from mavplan.core.scenario import Box
 from mavplan.core.trajectory import plan_to_json
@@ -36,11 +37,11 @@ def test_export_writes_all_four_files(tmp_path, plan_file, capsys):
                      "--geojson", outs["geojson"], "--params", outs["parm"])
     assert code == 0, err
     assert "mission of" in err
-    w = formats.read_mission(outs["waypoints"])
-    p = formats.read_mission(outs["plan"])
+    w = read_mission(outs["waypoints"])
+    p = read_mission(outs["plan"])
     assert w.items == p.items and len(w.items) > 10
     assert json.loads(outs["geojson"].read_text())["type"] == "FeatureCollection"
-    params = dict(formats.read_params(outs["parm"]))
+    params = dict(read_params(outs["parm"]))
     assert {"AIRSPEED_CRUISE", "WP_RADIUS", "NAVL1_PERIOD", "TECS_HDEM_TCONST", "TECS_SPDWEIGHT"} <= set(params)
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["plan.json"] + [o.name for o in outs.values()])
 
@@ -51,7 +52,7 @@ def test_export_options_change_the_mission(tmp_path, plan_file, capsys):
     code, _ = _run(capsys, "export", plan_file, "--waypoints", b, "--quiet", "--autopilot", "px4", "--end", "land",
                    "--takeoff", "--spacing-s", "0")
     assert code == 0
-    ma, mb = formats.read_mission(a), formats.read_mission(b, autopilot="px4")
+    ma, mb = read_mission(a), read_mission(b, autopilot="px4")
     assert mb.items[0].command == 22 and mb.items[-1].command == 21  # NAV_TAKEOFF ... NAV_LAND
     assert ma.items[-1].command == 17  # NAV_LOITER_UNLIM
     assert sum(it.command == 16 for it in mb.items) < sum(it.command == 16 for it in ma.items)
@@ -135,3 +136,38 @@ def test_an_edited_plan_that_is_no_longer_safe_is_refused(tmp_path, plan_file, c
     assert line.startswith(f"mavplan: error: {plan_file}: ") and "plan fails the safety verification" in line
     assert match in line
     assert not out.exists()
+
+
+def test_export_json_carries_the_options_and_validate_flies_that_mission(tmp_path, plan_file, capsys, monkeypatch):
+    # validate (and upload) given a plan.json used to rebuild the mission with the default options: a mission
+    # exported with --end land was flown as the loiter mission.
+    land_json, wp = tmp_path / "land.json", tmp_path / "land.waypoints"
+    code, err = _run(capsys, "export", plan_file, "--end", "land", "--spacing-s", "2", "--json", land_json,
+                     "--waypoints", wp, "--quiet")
+    assert code == 0, err
+    assert json.loads(land_json.read_text())["mission_options"]["end"] == "land"
+    exported = read_mission(wp)
+    assert exported.items[-1].command == 21  # NAV_LAND
+    assert read_mission(land_json).items == exported.items  # upload's reader builds the same mission
+    # export again without options: the file's options (not the defaults) give the same mission
+    again = tmp_path / "again.waypoints"
+    assert _run(capsys, "export", land_json, "--waypoints", again, "--quiet")[0] == 0
+    assert read_mission(again).items == exported.items
+
+    import mavplan.flight.fly
+
+    flown = []
+
+    def fly_mission(scenario, mission, *a, **k):
+        flown.append(mission)
+        raise KeyboardInterrupt  # stop before the flight: what matters is the mission handed to it
+
+    monkeypatch.setattr(mavplan.flight.fly, "fly_mission", fly_mission)
+    main(["validate", str(land_json)])  # (the CLI reports the interruption)
+    capsys.readouterr()
+    assert flown[0].items == exported.items
+
+
+def test_validate_refuses_a_plan_json_without_mission_options(tmp_path, plan_file, capsys):
+    code, err = _run(capsys, "validate", plan_file)
+    assert code == 2 and "carries no mission_options" in err and err.count("\n") == 1
