@@ -6,7 +6,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args
 
 import numpy as np
 
@@ -16,6 +16,27 @@ from mavplan.core.scenario import Scenario, scenario_from_dict
 
 FORMAT = "mavplan-plan/1"
 
+Status = Literal["optimal", "feasible"]
+"""``optimal``: proved optimal (within 0.01 %) for the problem the planner states; ``feasible``: a verified plan
+whose distance to the proved lower bound is ``mip_gap``."""
+STATUSES: tuple[str, ...] = get_args(Status)
+
+
+def di_step(p: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """One step of the double integrator (eq. 14), the acceleration held over the step: (p', v')."""
+    return p + dt * v + 0.5 * dt * dt * a, v + dt * a
+
+
+def integrate(p0: np.ndarray, v0: np.ndarray, acc: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and velocities (N+1, 3) of the double integrator from p0, v0 (3,) under ``acc`` (N, 3)."""
+    n = acc.shape[0]
+    pos = np.empty((n + 1, 3))
+    vel = np.empty((n + 1, 3))
+    pos[0], vel[0] = p0, v0
+    for k in range(n):
+        pos[k + 1], vel[k + 1] = di_step(pos[k], vel[k], acc[k], dt)
+    return pos, vel
+
 
 @dataclass(frozen=True)
 class Trajectory:
@@ -24,7 +45,8 @@ class Trajectory:
     Shapes (N = number of steps): ``t_s`` (N+1,), ``pos_m`` (N+1, 3), ``vel_m_s`` (N+1, 3) and
     ``acc_m_s2`` (N, 3), the acceleration held constant over step k (from ``t_s[k]`` to ``t_s[k+1]``).
     ENU metres about the scenario's origin.  ``arrival_step`` is the step at which ``pos_m`` equals the goal.
-    ``objective`` is the MILP's objective value, ``mip_gap`` the relative gap HiGHS proved (0 = optimal).
+    ``objective`` is Σ|a| (m/s², summed over the steps), ``mip_gap`` the relative gap proved to a lower bound.
+    The arrays are read-only.
     """
 
     t_s: np.ndarray
@@ -36,7 +58,15 @@ class Trajectory:
     objective: float
     mip_gap: float
     solve_time_s: float
-    status: str
+    status: Status
+
+    def __post_init__(self) -> None:
+        if self.status not in STATUSES:
+            raise ValueError(f"status must be one of {', '.join(STATUSES)}, got {self.status!r}")
+        for name in ("t_s", "pos_m", "vel_m_s", "acc_m_s2"):  # read-only copies: the record cannot be edited
+            arr = np.array(getattr(self, name), dtype=float)
+            arr.flags.writeable = False
+            object.__setattr__(self, name, arr)
 
     @property
     def n_steps(self) -> int:

@@ -1,96 +1,154 @@
-"""The one-axis LP: the relaxation that ``mavplan.plan.search`` bounds its nodes with.
+"""Reach: per-step bounds that every plan keeps, and the faces of a box a step can still be beyond.
 
-The objective Σ|a| is a sum over the three axes, and without the obstacles each axis is its own small LP:
-the double integrator of that axis, |a_i| ≤ a_max_i, |v_i| ≤ V_max, floor/ceiling for z, and per-step position
-bounds (the goal at the arrival step, faces chosen by the search).  ``AxisLP`` holds that LP for one axis in a
-HiGHS instance that is re-solved warm as the bounds change; ``relax`` returns the least Σ_k |a_{k,i}| of the
-axis within given bounds, its profile and its basis.
+``forward_bounds`` are the per-axis reachable positions and velocities from the start; ``box_bounds`` only the
+fixed limits.  ``force_faces`` turns a box with a single reachable face into a bound (root propagation);
+``segment_face`` is the face both ends of a step must be beyond for its arc to miss the real box.  None of them
+removes a plan of the model: they are what lets ``mavplan.plan.model`` use the smallest big-M and
+``mavplan.plan.search`` drop faces.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from mavplan.plan import model as milp
-from mavplan.core.scenario import Scenario
+from mavplan.core.scenario import Box, Scenario
+from mavplan.core.trajectory import di_step
+from mavplan.plan.envelope import limits
+from mavplan.plan.layout import FACES
 
 
-class AxisLP:
-    """The one-axis LP of axis ``i``: columns p_0..p_N, v_0..v_N (offsets ``P``, ``V``), a+_0..a+_{N-1},
-    a−_0..a−_{N-1} (offsets ``AP``, ``AM``); rows: the dynamics (2N equalities); cost Σ (a+ + a−)."""
+@dataclass(frozen=True)
+class StepBounds:
+    """Per-step bounds valid for every solution the model must keep.
 
-    def __init__(self, scenario: Scenario, i: int, bounds: milp.StepBounds,
-                 arc_cuts: frozenset[tuple[int, float, int]] = frozenset()) -> None:
-        """``arc_cuts``: rows of ``milp.build`` keeping z arcs within the floor/ceiling (axis z only)."""
-        import highspy
+    Shapes: ``pos_lo_m``, ``pos_hi_m``, ``vel_lo_m_s``, ``vel_hi_m_s`` are (N+1, 3).
+    """
 
-        pl = scenario.planner
-        n, dt = pl.n_steps, pl.dt_s
-        self.n = n
-        self.i = i
-        amax = scenario.vehicle.a_max_m_s2[i]
-        lo = bounds.pos_lo_m[:, i]
-        hi = np.maximum(bounds.pos_hi_m[:, i], lo)
-        h = milp.new_highs()
-        h.setOptionValue("threads", 1)
-        h.setOptionValue("presolve", "off")  # tiny LPs re-solved from a warm basis: presolve only costs time
-        inf = highspy.kHighsInf
-        ncol = 4 * n + 2
-        self.P, self.V, self.AP, self.AM = 0, n + 1, 2 * n + 2, 3 * n + 2
-        col_lo = np.concatenate([lo, bounds.vel_lo_m_s[:, i], np.zeros(2 * n)])
-        col_hi = np.concatenate([hi, bounds.vel_hi_m_s[:, i], np.full(2 * n, amax)])
-        col_lo[col_lo < -1e29] = -inf
-        col_hi[col_hi > 1e29] = inf
-        h.addVars(ncol, col_lo, col_hi)
-        cost = np.concatenate([np.zeros(2 * n + 2), np.ones(2 * n)])
-        h.changeColsCost(ncol, np.arange(ncol, dtype=np.int32), cost)
-        h2 = 0.5 * dt * dt
-        starts, idx, val = [], [], []
+    pos_lo_m: np.ndarray
+    pos_hi_m: np.ndarray
+    vel_lo_m_s: np.ndarray
+    vel_hi_m_s: np.ndarray
+
+    def intersect(self, other: "StepBounds") -> "StepBounds":
+        return StepBounds(
+            np.maximum(self.pos_lo_m, other.pos_lo_m),
+            np.minimum(self.pos_hi_m, other.pos_hi_m),
+            np.maximum(self.vel_lo_m_s, other.vel_lo_m_s),
+            np.minimum(self.vel_hi_m_s, other.vel_hi_m_s),
+        )
+
+    @property
+    def empty(self) -> bool:
+        return bool(np.any(self.pos_lo_m > self.pos_hi_m + 1e-9) or np.any(self.vel_lo_m_s > self.vel_hi_m_s + 1e-9))
+
+
+def initial_state(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """State (pos (3,), vel (3,)) at step 0: the start, or with eq. (5) the start moved one step at constant velocity."""
+    p0 = np.asarray(scenario.start_pos_m, float)
+    v0 = np.asarray(scenario.start_vel_m_s, float)
+    if scenario.planner.predict_initial_state:
+        p0 = p0 + scenario.planner.dt_s * v0
+    return p0, v0
+
+
+def forward_bounds(scenario: Scenario) -> StepBounds:
+    """Per-axis reachable positions and velocities from the start under the per-axis limits of ``limits``.
+
+    The extreme position at step k is reached by accelerating as early as possible (to the largest, resp.
+    smallest, velocity) and never braking, which is what the greedy profile below does.  Floor and ceiling clip z.
+    """
+    pl = scenario.planner
+    n, dt = pl.n_steps, pl.dt_s
+    lim = limits(scenario)
+    amax = lim.acc_max_m_s2
+    p0, v0 = initial_state(scenario)
+    out = {}
+    for target in (lim.vel_hi_m_s, lim.vel_lo_m_s):
+        p = np.empty((n + 1, 3))
+        v = np.empty((n + 1, 3))
+        p[0], v[0] = p0, v0
         for k in range(n):
-            starts.append(len(idx))
-            idx += [self.P + k + 1, self.P + k, self.V + k, self.AP + k, self.AM + k]
-            val += [1.0, -1.0, -dt, -h2, h2]
-            starts.append(len(idx))
-            idx += [self.V + k + 1, self.V + k, self.AP + k, self.AM + k]
-            val += [1.0, -1.0, -dt, dt]
-        rlo, rhi = [0.0] * (2 * n), [0.0] * (2 * n)
-        for k, t, sign in (sorted(arc_cuts) if i == 2 else []):
-            bound = pl.floor_z_m if sign > 0 else pl.ceiling_z_m
-            if bound is None:
-                continue
-            starts.append(len(idx))
-            idx += [self.P + k, self.V + k, self.AP + k, self.AM + k]
-            val += [1.0, t, 0.5 * t * t, -0.5 * t * t]
-            rlo.append(bound if sign > 0 else -inf)
-            rhi.append(inf if sign > 0 else bound)
-        nrow = len(rlo)
-        h.addRows(nrow, np.asarray(rlo), np.asarray(rhi), len(idx), np.asarray(starts, np.int32),
-                  np.asarray(idx, np.int32), np.asarray(val, float))
-        self.h = h
-        self._pos_cols = np.arange(self.P, self.P + n + 1, dtype=np.int32)
+            a = np.clip((target - v[k]) / dt, -amax, amax)
+            p[k + 1], v[k + 1] = di_step(p[k], v[k], a, dt)
+            v[k + 1] = np.clip(v[k + 1], lim.vel_lo_m_s, lim.vel_hi_m_s)
+        out[target is lim.vel_hi_m_s] = (p, v)
+    lo, hi = out[False][0], out[True][0]
+    vlo, vhi = out[False][1], out[True][1]
+    if pl.floor_z_m is not None:
+        lo[:, 2] = np.maximum(lo[:, 2], pl.floor_z_m)
+    if pl.ceiling_z_m is not None:
+        hi[:, 2] = np.minimum(hi[:, 2], pl.ceiling_z_m)
+    return StepBounds(lo, hi, vlo, vhi)
 
-    def relax(self, lo: np.ndarray, hi: np.ndarray, basis=None):  # noqa: ANN001, ANN201
-        """Least cost of this axis within position bounds lo, hi (N+1,): (cost, solution x (4N+2,), basis).
 
-        Returns None when HiGHS proves it infeasible; (0, None, None) when HiGHS could not decide, even from
-        scratch.  ``basis`` (a ``highspy.HighsBasis``, the
-        parent node's) is a warm start; the returned basis warm-starts the children.
-        """
-        import highspy
+def box_bounds(scenario: Scenario) -> StepBounds:
+    """Bounds that only state the fixed limits: per-axis velocity, floor/ceiling, the initial state (no reach)."""
+    pl = scenario.planner
+    n = pl.n_steps
+    lim = limits(scenario)
+    big = 1e30
+    lo = np.full((n + 1, 3), -big)
+    hi = np.full((n + 1, 3), big)
+    if pl.floor_z_m is not None:
+        lo[:, 2] = pl.floor_z_m
+    if pl.ceiling_z_m is not None:
+        hi[:, 2] = pl.ceiling_z_m
+    vlo = np.tile(lim.vel_lo_m_s, (n + 1, 1))
+    vhi = np.tile(lim.vel_hi_m_s, (n + 1, 1))
+    p0, v0 = initial_state(scenario)
+    lo[0], hi[0], vlo[0], vhi[0] = p0, p0, v0, v0
+    return StepBounds(lo, hi, vlo, vhi)
 
-        if np.any(lo > hi + 1e-9):
+
+def open_faces(box: Box, lo: np.ndarray, hi: np.ndarray) -> list[int] | None:
+    """Faces of ``box`` that a point of the bound box [lo, hi] (3,) can be beyond; None when every point of
+    it is beyond one face already (the box needs no constraint there).  An empty list: it cannot avoid the box."""
+    faces = []
+    for s, (i, sg) in enumerate(FACES):
+        face = box.max_m[i] if sg > 0 else box.min_m[i]
+        if (sg > 0 and lo[i] >= face) or (sg < 0 and hi[i] <= face):
             return None
-        self.h.changeColsBounds(len(self._pos_cols), self._pos_cols, np.asarray(lo, float),
-                                np.asarray(np.maximum(hi, lo), float))
-        if basis is not None:
-            self.h.setBasis(basis)
-        for _attempt in range(2):
-            self.h.run()
-            st = self.h.getModelStatus()
-            if st == highspy.HighsModelStatus.kOptimal:
-                x = np.asarray(self.h.getSolution().col_value, float)
-                return float(self.h.getInfo().objective_function_value), x, self.h.getBasis()
-            if st == highspy.HighsModelStatus.kInfeasible:  # the simplex proves it with a dual ray
+        if (sg > 0 and hi[i] >= face) or (sg < 0 and lo[i] <= face):
+            faces.append(s)
+    return faces
+
+
+def force_faces(scenario: Scenario, lo: np.ndarray, hi: np.ndarray) -> bool | None:
+    """Turn each (step, inflated box) with a single reachable face into a bound, in place on lo, hi (N+1, 3).
+
+    True: some bound changed; False: none did; None: some step cannot avoid some box (or the bounds are empty).
+    """
+    changed = False
+    boxes = scenario.inflated_obstacles
+    for k in range(lo.shape[0]):
+        for box in boxes:
+            faces = open_faces(box, lo[k], hi[k])
+            if faces is None:
+                continue
+            if not faces:
                 return None
-            self.h.clearSolver()  # numerical trouble: retry from scratch
-        return 0.0, None, None
+            if len(faces) == 1:
+                i, sg = FACES[faces[0]]
+                if sg > 0:
+                    lo[k, i] = box.max_m[i]
+                else:
+                    hi[k, i] = box.min_m[i]
+                changed = True
+    if np.any(lo > hi + 1e-9):
+        return None
+    return changed
+
+
+def segment_face(scenario: Scenario, b: int, s: int) -> float:
+    """The face of box b that both ends of a step must be beyond for the step's arc to miss the real box.
+
+    The inflated face, unless the box's margin is thinner than the arc's largest bulge a_max_i·dt²/8 off its
+    chord: then the real face moved out by that bulge.
+    """
+    i, sg = FACES[s]
+    real = scenario.obstacles[b]
+    bulge = limits(scenario).acc_max_m_s2[i] * scenario.planner.dt_s ** 2 / 8.0 + 1e-6
+    off = max(scenario.margin_of(b), bulge)
+    return real.max_m[i] + off if sg > 0 else real.min_m[i] - off

@@ -1,13 +1,16 @@
-"""Exact branch and bound over the arrival step and the box faces, on per-axis LP relaxations (HiGHS LPs).
+"""Exact branch and bound over the arrival step, the box faces and the heading sectors, on LP relaxations.
 
 Why it works: Σ|a| is a sum over the axes, and once the obstacles are dropped each axis is an independent
-small LP (``reach.AxisLP``).  A node of the search is (arrival step K, per-step position bounds); its relaxation
-is the three axis LPs within those bounds, whose optimal costs add up to a lower bound of every plan in the node.
+small LP (``mavplan.plan.relax.NodeLP``); with a horizontal envelope x and y are one coupled LP and z its own.
+A node of the search is (arrival step K, per-step position bounds, heading sectors); its relaxation is those
+LPs within the node's bounds, whose optimal costs add up to a lower bound of every plan in the node.
 If the three optimal profiles together keep every step outside every inflated box, they *are* a plan of the
 paper's problem and that node is solved.  Otherwise some step k lies inside inflated box b, and every plan of
 the node has step k beyond one of b's faces: one child per face, with that face as a bound of step k (the
 children cover the node, so nothing is lost).  A child differs from its parent on one axis only, so it costs
-one small LP.  Best-first order by lower bound; the search stops when the best open bound reaches the incumbent
+one small LP.  With a minimum speed, a relaxation whose step k is too slow branches on the heading sector of
+step k (``mavplan.plan.envelope``): one child per sector that step k can still be in, which again covers the
+node.  Best-first order by lower bound; the search stops when the best open bound reaches the incumbent
 within the relative gap, which proves the incumbent optimal for the paper's problem (eqs. 6, 11, 14, 15 with
 Σβ = 1), arrival at any step 1..N.
 
@@ -15,7 +18,7 @@ Roots (one per arrival step) are first bounded in closed form and get their LPs 
 dives now and then (follows the best child, siblings stay open) to find good plans early.
 
 Inter-sample pairs (k, b) (added after a verification found a cut) demand that steps k and k+1 both lie
-beyond one common face of box b (``milp.segment_face``); they are branched on in the same way.  Arc cuts keep
+beyond one common face of box b (``bounds.segment_face``); they are branched on in the same way.  Arc cuts keep
 z arcs within the floor/ceiling; they are rows of the z axis LP.
 """
 
@@ -28,9 +31,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mavplan.plan import model as milp
-from mavplan.plan import bounds as reach
 from mavplan.core.scenario import Scenario
+from mavplan.plan import envelope as env
+from mavplan.plan.bounds import box_bounds, force_faces, forward_bounds, initial_state, segment_face
+from mavplan.plan.layout import FACES
+from mavplan.plan.relax import NodeLP
 
 TOL_M = 1e-6
 DIVE_EVERY = 25
@@ -50,6 +55,7 @@ class _Node:
     K: int = field(compare=False)
     lo: np.ndarray = field(compare=False)
     hi: np.ndarray = field(compare=False)
+    sectors: tuple = field(compare=False)
     costs: list = field(compare=False)
     xs: list = field(compare=False)
     bases: list = field(compare=False)
@@ -91,8 +97,10 @@ def _root_bound(p0: np.ndarray, v0: np.ndarray, goal: np.ndarray, K: int, dt: fl
 
 
 def _violation(scenario: Scenario, boxes_lohi: list[tuple[np.ndarray, np.ndarray]], pos: np.ndarray,
-               segments: frozenset[tuple[int, int]]) -> tuple[str, int, int] | None:
-    """The worst offence of positions (N+1, 3): ("step", k, b) inside an inflated box, or ("seg", k, b)."""
+               segments: frozenset[tuple[int, int]], lim: env.Limits,
+               vel: np.ndarray) -> tuple[str, int, int] | None:
+    """The worst offence of positions and velocities (N+1, 3): ("step", k, b) inside an inflated box,
+    ("seg", k, b) a segment not beyond one common face, ("speed", k, −1) too slow."""
     best = None
     best_depth = 0.0
     for b, (lo, hi) in enumerate(boxes_lohi):
@@ -106,8 +114,8 @@ def _violation(scenario: Scenario, boxes_lohi: list[tuple[np.ndarray, np.ndarray
         if k + 1 >= pos.shape[0]:
             continue
         ok = False
-        for s, (i, sg) in enumerate(milp.FACES):
-            face = milp.segment_face(scenario, b, s)
+        for s, (i, sg) in enumerate(FACES):
+            face = segment_face(scenario, b, s)
             if sg > 0:
                 ok = pos[k, i] >= face - TOL_M and pos[k + 1, i] >= face - TOL_M
             else:
@@ -116,6 +124,11 @@ def _violation(scenario: Scenario, boxes_lohi: list[tuple[np.ndarray, np.ndarray
                 break
         if not ok:
             return ("seg", k, b)
+    if lim.speed_min_xy_m_s is not None:
+        short = env.speed_shortfall(lim, vel[:, :2])
+        k = int(np.argmax(short))
+        if short[k] > 1e-6:
+            return ("speed", k, -1)
     return None
 
 
@@ -123,16 +136,19 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
            segments: frozenset[tuple[int, int]] = frozenset(),
            arc_cuts: frozenset[tuple[int, float, int]] = frozenset(), progress=None,  # noqa: ANN001
            max_nodes: int = 2_000_000, give_up_without_plan_s: float = math.inf) -> SearchResult:
-    """Best-first search of the paper's problem over arrival steps ``steps``; see the module docstring."""
+    """Best-first search of the planning problem over arrival steps ``steps``; see the module docstring."""
     t0 = time.monotonic()
     deadline = t0 + time_limit_s
-    base = milp.forward_bounds(scenario).intersect(milp.box_bounds(scenario))
+    base = forward_bounds(scenario).intersect(box_bounds(scenario))
     goal = np.asarray(scenario.goal_pos_m, float)
-    axes = [reach.AxisLP(scenario, i, base, arc_cuts) for i in range(3)]
+    lim = env.limits(scenario)
+    comps = [(0, 1), (2,)] if lim.coupled else [(0,), (1,), (2,)]
+    comp_of = {i: c for c, axes in enumerate(comps) for i in axes}
+    lps = [NodeLP(scenario, axes, base, arc_cuts) for axes in comps]
     boxes = scenario.inflated_obstacles
     boxes_lohi = [(np.asarray(bx.min_m, float), np.asarray(bx.max_m, float)) for bx in boxes]
-    P = axes[0].P
     n = scenario.planner.n_steps
+    p0, v0 = initial_state(scenario)
     ub = math.inf
     best_acc: np.ndarray | None = None
     best_K: int | None = None
@@ -141,49 +157,53 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
     counter = 0
     unknown = False
 
-    def evaluate(K: int, lo: np.ndarray, hi: np.ndarray, costs: list, xs: list, bases: list,
+    def unpack(xs: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(pos (N+1, 3), vel (N+1, 3), acc (N, 3)) of a node's solutions."""
+        parts = [lps[comp_of[i]].lay.unpack(xs[comp_of[i]], i) for i in range(3)]
+        return tuple(np.stack([p[j] for p in parts], axis=1) for j in range(3))  # type: ignore[return-value]
+
+    def evaluate(K: int, lo: np.ndarray, hi: np.ndarray, sectors: tuple, costs: list, xs: list, bases: list,
                  redo: tuple[int, ...]) -> _Node | None:
         nonlocal counter, unknown
         costs, xs, bases = list(costs), list(xs), list(bases)
-        for i in redo:
-            r = axes[i].relax(lo[:, i], hi[:, i], bases[i])
+        for c in redo:
+            axes = list(comps[c])
+            r = lps[c].relax(lo[:, axes], hi[:, axes], bases[c], sectors if lps[c].xy else ())
             if r is None:
                 return None
-            costs[i], xs[i], bases[i] = r
-            if xs[i] is None:
+            costs[c], xs[c], bases[c] = r
+            if xs[c] is None:
                 unknown = True
                 return None
         lb = float(sum(costs))
         if lb >= ub - rel_gap * max(abs(ub), 1e-9):
             return None
         counter += 1
-        return _Node(lb, -counter, K, lo, hi, costs, xs, bases)  # ties: newest (deepest) first
+        return _Node(lb, -counter, K, lo, hi, sectors, costs, xs, bases)  # ties: newest (deepest) first
 
     # One root per arrival step, evaluated lazily: first with the closed-form bound of ``_root_bound``, and
-    # with its three LPs only when the search reaches it, so steps whose bound exceeds the incumbent cost nothing.
-    p0, v0 = milp.initial_state(scenario)
+    # with its LPs only when the search reaches it, so steps whose bound exceeds the incumbent cost nothing.
     dt = scenario.planner.dt_s
     for K in steps:
         if np.any(goal < base.pos_lo_m[K] - 1e-9) or np.any(goal > base.pos_hi_m[K] + 1e-9):
             continue
         counter += 1
-        heapq.heappush(heap, _Node(_root_bound(p0, v0, goal, K, dt), -counter, K, None, None, [], None, []))
+        heapq.heappush(heap, _Node(_root_bound(p0, v0, goal, K, dt), -counter, K, None, None, (), [], None, []))
 
     def evaluate_root(K: int) -> _Node | None:
         lo, hi = base.pos_lo_m.copy(), base.pos_hi_m.copy()
         lo[K], hi[K] = goal, goal
-        if milp.force_faces(scenario, lo, hi) is None:
+        if force_faces(scenario, lo, hi) is None:
             return None
-        return evaluate(K, lo, hi, [0.0] * 3, [None] * 3, [None] * 3, (0, 1, 2))
+        m = len(comps)
+        return evaluate(K, lo, hi, (), [0.0] * m, [None] * m, [None] * m, tuple(range(m)))
 
     def expand(node: _Node) -> list[_Node] | None:
         """The children of ``node``, or None when its relaxation is a plan (then the incumbent is updated)."""
         nonlocal ub, best_acc, best_K, first
-        pos = np.stack([node.xs[i][P:P + n + 1] for i in range(3)], axis=1)
-        bad = _violation(scenario, boxes_lohi, pos, segments)
+        pos, vel, acc = unpack(node.xs)
+        bad = _violation(scenario, boxes_lohi, pos, segments, lim, vel)
         if bad is None:
-            acc = np.stack([node.xs[i][axes[i].AP:axes[i].AP + n] - node.xs[i][axes[i].AM:axes[i].AM + n]
-                            for i in range(3)], axis=1)
             cost = float(np.sum(np.abs(acc)))
             if cost < ub:
                 ub, best_acc, best_K = cost, acc, node.K
@@ -193,15 +213,23 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
                     progress.say(f"new incumbent {ub:.4f} (arrival step {best_K})", force=True)
             return None
         kind, k, b = bad
+        children = []
+        if kind == "speed":
+            xy = comp_of[0]
+            for j in env.sector_candidates(lim, v0[:2], node.sectors, k):
+                child = evaluate(node.K, node.lo, node.hi, node.sectors + ((k, j),), node.costs, node.xs,
+                                 node.bases, (xy,))
+                if child is not None:
+                    children.append(child)
+            return children
         box = boxes[b]
         ks = (k,) if kind == "step" else (k, k + 1)
-        children = []
-        for s, (i, sg) in enumerate(milp.FACES):
+        for s, (i, sg) in enumerate(FACES):
             lo, hi = node.lo.copy(), node.hi.copy()
             if kind == "step":
                 face = box.max_m[i] if sg > 0 else box.min_m[i]
             else:
-                face = milp.segment_face(scenario, b, s)
+                face = segment_face(scenario, b, s)
             for kk in ks:
                 if sg > 0:
                     lo[kk, i] = max(lo[kk, i], face)
@@ -209,7 +237,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
                     hi[kk, i] = min(hi[kk, i], face)
             if any(lo[kk, i] > hi[kk, i] + 1e-9 for kk in ks):
                 continue
-            child = evaluate(node.K, lo, hi, node.costs, node.xs, node.bases, (i,))
+            child = evaluate(node.K, lo, hi, node.sectors, node.costs, node.xs, node.bases, (comp_of[i],))
             if child is not None:
                 children.append(child)
         return children
@@ -219,6 +247,8 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
 
     nodes = 0
     node_bytes = 8 * (2 * 3 * (n + 1) + 3 * (4 * n + 2)) + 3 * 12 * (6 * n + 2)  # bounds, solutions, bases
+    if lim.coupled:
+        node_bytes += 12 * 3 * (n + 1) * 4  # the x/y LP's envelope rows in its basis
     since_dive = DIVE_EVERY
     stopped = False
     last_report = -math.inf

@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from mavplan.plan import model as milp
+from mavplan.plan.bounds import forward_bounds, segment_face
+from mavplan.plan.layout import FACES
 from mavplan.core.scenario import load_scenario
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
@@ -18,12 +20,12 @@ def sides_of(model: milp.Model, scenario, pos: np.ndarray) -> dict:
     boxes = scenario.inflated_obstacles
     out = {}
     for k, b, s in model.layout.side_keys:
-        i, sg = milp.FACES[s % 6]
+        i, sg = FACES[s % 6]
         if s < 6:
             face = boxes[b].max_m[i] if sg > 0 else boxes[b].min_m[i]
             beyond = pos[k, i] >= face - 1e-9 if sg > 0 else pos[k, i] <= face + 1e-9
         else:
-            face = milp.segment_face(scenario, b, s - 6)
+            face = segment_face(scenario, b, s - 6)
             beyond = all((pos[kk, i] >= face - 1e-9) if sg > 0 else (pos[kk, i] <= face + 1e-9) for kk in (k, k + 1))
         val = 1.0 if beyond else 0.0
         out[(k, b, s)] = 1.0 - val if (model.sense_paper_phi and s < 6) else val
@@ -86,7 +88,7 @@ def test_fixed_arrival_needs_no_arrival_binary_and_tight_model_is_smaller(scen3)
 
 def test_forward_bounds_contain_random_admissible_flights(scen3):
     rng = np.random.default_rng(0)
-    sb = milp.forward_bounds(scen3)
+    sb = forward_bounds(scen3)
     n, dt = scen3.planner.n_steps, scen3.planner.dt_s
     for _ in range(200):
         p = np.array(scen3.start_pos_m, float)

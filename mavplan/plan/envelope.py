@@ -1,0 +1,207 @@
+"""The flight envelope as the planner models it: per-axis bounds, the inner polygons and the heading sectors.
+
+The fixed-wing envelope of ``Vehicle`` (``airspeed_min_m_s`` … ``bank_max_deg``) on top of the paper's per-axis
+limits, as linear pieces that never allow more than the vehicle may do:
+
+- **Climb and sink**: bounds on v_z, [−min(V_max, sink), min(V_max, climb)].
+- **Maximum speed** |v_xy| ≤ V_h and **bank** |a_xy| ≤ A = g·tan(bank): the regular ``POLYGON_SIDES``-gon
+  *inscribed* in each circle, as rows |u_j·v| ≤ V_h·cos(π/P) for the P/2 directions u_j = (cos 2πj/P, sin 2πj/P).
+  It is inside the circle, so no limit is exceeded; it gives away at most 1 − cos(π/P) = 0.48 % (P = 32) of the
+  limit, in the directions halfway between two vertices.  Rows that the per-axis box already implies are left out.
+- **Minimum speed** |v_xy| ≥ V_min (non-convex): the horizontal velocity lies outside the regular
+  ``SECTORS``-gon *circumscribing* the circle of radius r = V_min / cos(δ/2): in one of the sectors j of width
+  2π/M it satisfies u_j·v ≥ r.  δ = 2·asin(dt·A_xy / (2·V_min)) is the largest heading change in one step at a
+  speed of at least V_min (A_xy the largest horizontal acceleration), so the straight velocity change between
+  two steps, v_k + t·a_k, never dips below V_min either.  The model excludes speeds of at most
+  r/cos(π/M) = 1.0086·r (M = 24) in the directions of the polygon's corners.
+
+The search (``mavplan.plan.search``) branches on the sector of a step as it branches on the faces of a box; a
+sector fixed at step k, or the known heading of step 0, implies for step k ± m (m·δ + half the sector < 90°) that
+the heading is within α_m = π/M + m·δ of the sector's centre, so u_j·v ≥ V_min·cos α_m — valid rows for every
+plan of the model that make a sector bind its neighbours (``sector_rows``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from mavplan.core.scenario import Scenario
+from mavplan.plan.layout import Rows
+
+POLYGON_SIDES = 32
+"""Sides P of the inner polygons of the maximum horizontal speed and of the bank limit."""
+SECTORS = 24
+"""Heading sectors M of the minimum horizontal speed."""
+TOL = 1e-7
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The planner's limits of one scenario: per-axis bounds (3,) and the coupled horizontal ones (or None)."""
+
+    vel_lo_m_s: np.ndarray
+    vel_hi_m_s: np.ndarray
+    acc_max_m_s2: np.ndarray
+    speed_max_xy_m_s: float | None  # V_h, kept as the inscribed polygon
+    accel_max_xy_m_s2: float | None  # A, kept as the inscribed polygon
+    speed_min_xy_m_s: float | None  # V_min as the scenario states it
+    sector_radius_m_s: float  # r = V_min / cos(δ/2)
+    heading_step_rad: float  # δ
+
+    @property
+    def coupled(self) -> bool:
+        """True when x and y share rows (a horizontal speed or bank limit): one node LP for both axes."""
+        return any(v is not None for v in (self.speed_max_xy_m_s, self.accel_max_xy_m_s2, self.speed_min_xy_m_s))
+
+
+def limits(scenario: Scenario) -> Limits:
+    """The ``Limits`` of ``scenario`` (the paper's point mass: per-axis bounds only)."""
+    veh = scenario.vehicle
+    vmax = veh.v_max_m_s
+    amax = np.asarray(veh.a_max_m_s2, float)
+    vlo, vhi = np.full(3, -vmax), np.full(3, vmax)
+    if veh.climb_rate_max_m_s is not None:
+        vhi[2] = min(vmax, veh.climb_rate_max_m_s)
+    if veh.sink_rate_max_m_s is not None:
+        vlo[2] = -min(vmax, veh.sink_rate_max_m_s)
+    vh = veh.airspeed_max_m_s
+    if vh is not None:
+        vlo[:2], vhi[:2] = np.maximum(vlo[:2], -vh), np.minimum(vhi[:2], vh)
+        if math.hypot(vhi[0], vhi[1]) <= vh * math.cos(math.pi / POLYGON_SIDES):
+            vh = None  # the per-axis box is inside the polygon already
+    acc = amax.copy()
+    ah = veh.turn_accel_max_m_s2
+    if ah is not None:
+        acc[:2] = np.minimum(acc[:2], ah)
+        if math.hypot(acc[0], acc[1]) <= ah * math.cos(math.pi / POLYGON_SIDES):
+            ah = None
+    a_xy = min(math.hypot(acc[0], acc[1]), veh.turn_accel_max_m_s2 or math.inf)
+    vmin = veh.airspeed_min_m_s if veh.airspeed_min_m_s else None
+    delta, radius = 0.0, 0.0
+    if vmin is not None:
+        delta = 2.0 * math.asin(min(1.0, scenario.planner.dt_s * a_xy / (2.0 * vmin)))
+        radius = vmin / math.cos(delta / 2.0)
+    return Limits(vlo, vhi, acc, vh, ah, vmin, radius, delta)
+
+
+def _directions(count: int, half: bool) -> np.ndarray:
+    """Unit vectors (count or count/2, 2) at angles 2πj/count."""
+    m = count // 2 if half else count
+    th = 2.0 * math.pi * np.arange(m) / count
+    return np.stack([np.cos(th), np.sin(th)], axis=1)
+
+
+def polygon_violations(lim: Limits, vel: np.ndarray, acc: np.ndarray) -> list[tuple[str, int, int]]:
+    """Polygon rows broken by horizontal velocities (N+1, 2) and accelerations (N, 2): ("v" | "a", k, j)."""
+    out = []
+    u = _directions(POLYGON_SIDES, half=True)
+    c = math.cos(math.pi / POLYGON_SIDES)
+    for kind, radius, w in (("v", lim.speed_max_xy_m_s, vel), ("a", lim.accel_max_xy_m_s2, acc)):
+        if radius is None:
+            continue
+        over = np.abs(w @ u.T) - radius * c  # (steps, P/2)
+        if kind == "v":
+            over[0] = 0.0  # step 0 is the given start, checked against V_h itself
+        for k, j in zip(*np.nonzero(over > TOL * max(radius, 1.0))):
+            out.append((kind, int(k), int(j)))
+    return out
+
+
+def polygon_rows(lim: Limits, layout, rows: Rows, which: list[tuple[str, int, int]]) -> None:  # noqa: ANN001
+    """Add the polygon rows ``which`` (("v" | "a", k, j)) to ``rows``; ``layout`` is a ``Layout``/``AxesLayout``."""
+    u = _directions(POLYGON_SIDES, half=True)
+    c = math.cos(math.pi / POLYGON_SIDES)
+    for kind, k, j in which:
+        ux, uy = float(u[j, 0]), float(u[j, 1])
+        if kind == "v":
+            r = lim.speed_max_xy_m_s * c
+            rows.add([layout.vel(k, 0), layout.vel(k, 1)], [ux, uy], -r, r)
+        else:
+            r = lim.accel_max_xy_m_s2 * c
+            rows.add([layout.acc_pos(k, 0), layout.acc_neg(k, 0), layout.acc_pos(k, 1), layout.acc_neg(k, 1)],
+                     [ux, -ux, uy, -uy], -r, r)
+
+
+def all_polygon_rows(lim: Limits, layout, rows: Rows, n_steps: int) -> None:  # noqa: ANN001
+    """Every polygon row of every step (the MILP's form)."""
+    m = POLYGON_SIDES // 2
+    which = []
+    if lim.speed_max_xy_m_s is not None:
+        which += [("v", k, j) for k in range(1, n_steps + 1) for j in range(m)]
+    if lim.accel_max_xy_m_s2 is not None:
+        which += [("a", k, j) for k in range(n_steps) for j in range(m)]
+    polygon_rows(lim, layout, rows, which)
+
+
+def sector_of(vel_xy: np.ndarray) -> int:
+    """The sector j (0..M−1) whose centre 2πj/M is nearest the heading of a horizontal velocity (2,)."""
+    th = math.atan2(float(vel_xy[1]), float(vel_xy[0]))
+    return int(round(th / (2.0 * math.pi / SECTORS))) % SECTORS
+
+
+def speed_shortfall(lim: Limits, vel_xy: np.ndarray) -> np.ndarray:
+    """How far (N+1,) each step's horizontal velocity (N+1, 2) is inside the sector polygon (> 0: too slow).
+    Step 0 is the given start (checked against V_min itself): 0."""
+    u = _directions(SECTORS, half=False)
+    out = lim.sector_radius_m_s - np.max(vel_xy @ u.T, axis=1)
+    out[0] = 0.0
+    return out
+
+
+def sector_distance(j1: int, j2: int) -> int:
+    d = abs(j1 - j2) % SECTORS
+    return min(d, SECTORS - d)
+
+
+def heading_rows(lim: Limits, layout, rows: Rows, k: int, theta: float, half_rad: float, n_steps: int,  # noqa: ANN001
+                 speed_m_s: float) -> None:
+    """Rows for the steps around k implied by "step k heads within ``half_rad`` of ``theta`` at ≥ ``speed_m_s``":
+    step k ± m heads within α = half + m·δ, so u·v ≥ V_min·cos α and v lies in the cone of half-width α
+    (while α < 90°); at step k itself u·v ≥ ``speed_m_s``.  Valid for every plan of the model."""
+    u = (math.cos(theta), math.sin(theta))
+    for m in range(0, n_steps + 1):
+        alpha = half_rad + m * lim.heading_step_rad
+        if alpha >= 0.5 * math.pi - 1e-6:
+            break
+        if m == 0 and speed_m_s == -math.inf:
+            continue  # the known step 0 itself
+        need = speed_m_s if m == 0 else lim.speed_min_xy_m_s * math.cos(alpha)
+        for kk in {k - m, k + m}:
+            if not 0 <= kk <= n_steps:
+                continue
+            cx, cy = layout.vel(kk, 0), layout.vel(kk, 1)
+            rows.add([cx, cy], [u[0], u[1]], need, math.inf)
+            a, b = theta - alpha, theta + alpha  # heading within [a, b]
+            rows.add([cx, cy], [-math.sin(a), math.cos(a)], 0.0, math.inf)
+            rows.add([cx, cy], [math.sin(b), -math.cos(b)], 0.0, math.inf)
+
+
+def sector_rows(lim: Limits, layout, rows: Rows, k: int, j: int, n_steps: int) -> None:  # noqa: ANN001
+    """The rows of "step k in sector j": u_j·v_k ≥ r in the sector's cone, and what it implies for its neighbours."""
+    heading_rows(lim, layout, rows, k, 2.0 * math.pi * j / SECTORS, math.pi / SECTORS, n_steps,
+                 lim.sector_radius_m_s)
+
+
+def start_rows(lim: Limits, layout, rows: Rows, v0_xy: np.ndarray, n_steps: int) -> None:  # noqa: ANN001
+    """Rows implied by the known heading of step 0 (valid when its speed is at least V_min)."""
+    heading_rows(lim, layout, rows, 0, math.atan2(float(v0_xy[1]), float(v0_xy[0])), 0.0, n_steps,
+                 -math.inf)
+
+
+def sector_candidates(lim: Limits, v0_xy: np.ndarray, fixed: tuple[tuple[int, int], ...], k: int) -> list[int]:
+    """Sectors step k can lie in given step 0's heading and the sectors ``fixed`` ((k', j')) of a node."""
+    step = 2.0 * math.pi / SECTORS
+    th0 = math.atan2(float(v0_xy[1]), float(v0_xy[0]))
+    out = []
+    for j in range(SECTORS):
+        d0 = abs((j * step - th0 + math.pi) % (2 * math.pi) - math.pi)
+        if d0 > math.pi / SECTORS + k * lim.heading_step_rad + 1e-9:
+            continue
+        if any(sector_distance(j, jj) * step > 2 * math.pi / SECTORS + abs(k - kk) * lim.heading_step_rad + 1e-9
+               for kk, jj in fixed):
+            continue
+        out.append(j)
+    return out
