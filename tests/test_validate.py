@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from mavplan.flight.fly import ArduPlaneParams, FlightLog
+from mavplan.flight.fly import FlightLog
+from mavplan.flight.params import ArduPlaneParams
 from mavplan.core.scenario import scenario_from_dict
 from mavplan.validate import path_accelerations, validate_flight
 
@@ -23,14 +24,15 @@ def scenario(boxes=(((40.0, -10.0, 0.0), (60.0, 10.0, 30.0)),), goal=(100.0, 0.0
     })
 
 
-def log_of(pos, t=None, vel=None, airspeed=17.0, end="goal"):
+def log_of(pos, t=None, vel=None, airspeed=17.0, end="goal", turbulence="none"):
     pos = np.asarray(pos, float)
     t = np.arange(len(pos)) * 0.01 if t is None else np.asarray(t, float)
     vel = np.gradient(pos, t, axis=0) if vel is None else np.asarray(vel, float)
     m = len(t)
     return FlightLog(t_s=t, pos_m=pos, vel_m_s=vel, airspeed_m_s=np.full(m, airspeed), roll_rad=np.zeros(m),
                      pitch_rad=np.zeros(m), throttle=np.zeros(m), height_demand_m=pos[:, 2],
-                     target_seq=np.zeros(m, int), end_reason=end, wall_time_s=0.01, params=ArduPlaneParams())
+                     target_seq=np.zeros(m, int), end_reason=end, wall_time_s=0.01, params=ArduPlaneParams(),
+                     turbulence=turbulence)
 
 
 def line(a, b, n=1000):
@@ -46,11 +48,19 @@ def test_track_through_a_box_fails_with_its_depth():
 
 
 def test_track_over_the_box_passes_and_reports_margin_used():
-    r = validate_flight(scenario(), log_of(line((0, 0, 31), (100, 0, 31))))  # 1 m above the 30 m top
+    r = validate_flight(scenario(goal=(100.0, 0.0, 29.5)), log_of(line((0, 0, 31), (100, 0, 31))))  # 1 m above
     assert r.passed, r.failures
     assert r.min_clearance_m == pytest.approx(1.0, abs=1e-6)
     assert r.obstacles[0].margin_used == pytest.approx(0.5)  # 1 m of the 2 m margin eaten
-    assert r.goal_miss_m == pytest.approx(11.0, abs=0.01)
+    assert r.goal_miss_m == pytest.approx(1.5, abs=0.01)
+
+
+def test_missing_the_goal_by_more_than_the_margin_fails():
+    track = line((0, 30, 20), (100, 30, 20))                    # ends 30 m beside the goal (100, 0, 20)
+    r = validate_flight(scenario(), log_of(track))
+    assert not r.passed and any("misses the goal by 30.0 m" in f for f in r.failures), r.failures
+    near = validate_flight(scenario(goal=(100.0, 31.9, 20.0)), log_of(track))   # 1.9 m: inside the 2 m margin
+    assert near.passed, near.failures
 
 
 def test_below_ground_fails():
@@ -81,24 +91,28 @@ def test_path_acceleration_of_a_steady_turn_is_v2_over_r():
     acc = path_accelerations(t, vel, 0.15)
     mag = np.linalg.norm(acc[20:-20], axis=1)
     assert np.allclose(mag, v * v / r, rtol=1e-3)
-    rep = validate_flight(scenario(boxes=()), log_of(pos, t, vel))
+    goal = tuple(pos[-1])
+    rep = validate_flight(scenario(boxes=(), goal=goal), log_of(pos, t, vel))
     assert max(rep.max_abs_acc_m_s2[:2]) == pytest.approx(v * v / r, rel=0.01)
-    assert not rep.acc_within_tolerance and rep.passed          # reported, not failed ...
-    strict = validate_flight(scenario(boxes=()), log_of(pos, t, vel), strict_acc=True)
-    assert not strict.passed                                    # ... unless asked to
-    assert any("acceleration" in f for f in strict.failures)
+    assert not rep.acc_within_tolerance and not rep.passed      # calm air: beyond 1.25 x a_max fails ...
+    assert any("acceleration" in f for f in rep.failures)
+    warn = validate_flight(scenario(boxes=(), goal=goal), log_of(pos, t, vel), acc_warn_only=True)
+    assert warn.passed and any("acceleration" in w for w in warn.warnings)   # ... or warns when asked to
+    rough = validate_flight(scenario(boxes=(), goal=goal), log_of(pos, t, vel, turbulence="moderate"))
+    assert rough.passed and not rough.acc_judged                # under turbulence the air's: not judged
+    assert any("not judged under moderate turbulence" in w for w in rough.warnings)
 
 
 def test_gentle_acceleration_is_within_tolerance():
     t = np.arange(0, 10, 0.01)
     pos = np.column_stack([17 * t + 0.5 * 1.0 * t**2, np.zeros_like(t), np.full_like(t, 20.0)])
-    rep = validate_flight(scenario(boxes=()), log_of(pos, t))
-    assert rep.acc_within_tolerance
+    rep = validate_flight(scenario(boxes=(), goal=tuple(pos[-1])), log_of(pos, t))
+    assert rep.acc_within_tolerance and rep.passed, rep.failures
     assert rep.p99_abs_acc_m_s2[0] == pytest.approx(1.0, abs=0.02)
 
 
 def test_report_dict_is_json_with_the_promised_keys():
-    r = validate_flight(scenario(), log_of(line((0, 0, 31), (100, 0, 31))))
+    r = validate_flight(scenario(goal=(100.0, 0.0, 31.0)), log_of(line((0, 0, 31), (100, 0, 31))))
     d = json.loads(json.dumps(r.to_dict()))
     for key in ("passed", "min_clearance_m", "goal_miss_m", "max_abs_acc_m_s2", "obstacles", "real_time_factor"):
         assert key in d

@@ -10,8 +10,9 @@ autopilot has authority left to hold the plan in wind and turbulence:
   turns (power runs out at ~38 m/s).
 - ``climb_rate_max_m_s`` 4.0: full throttle holds a 41° climb at 15.4 m/s (10.1 m/s vertical); 4 m/s is 40 % of
   it, the rest is the reserve TECS needs to hold airspeed in a gust.
-- ``sink_rate_max_m_s`` 4.0: at 16 m/s a 4 m/s sink is a 14.5° glide, which idles the motor without the speed
-  running away (pitch −15° is ArduPlane's default lower pitch limit).
+- ``sink_rate_max_m_s`` 3.5: the steady idle glide at airspeed_max 22 m/s sinks 3.86 m/s (ArduPilot's rule for
+  TECS_SINK_MAX), rounded down; slower it sinks less (1.9 m/s at 17), so a steeper descent speeds it up.
+  Measured by ``mavplan.flight.jsbsim_model.measure_envelope`` (``python bench/aircraft_envelope.py``).
 - ``bank_max_deg`` 30.0: a 30° bank is |a_xy| ≤ g·tan 30° = 5.66 m/s² at 1.15 g load; ArduPlane's default
   ROLL_LIMIT_DEG is 45°.
 """
@@ -42,7 +43,7 @@ class AircraftEnvelope:
 
 AIRCRAFT: dict[str, AircraftEnvelope] = {
     "mpuav": AircraftEnvelope(airspeed_min_m_s=12.0, airspeed_max_m_s=22.0, climb_rate_max_m_s=4.0,
-                              sink_rate_max_m_s=4.0, bank_max_deg=30.0),
+                              sink_rate_max_m_s=3.5, bank_max_deg=30.0),
 }
 """Bundled aircraft by name (``[vehicle] aircraft = "mpuav"``)."""
 

@@ -9,8 +9,10 @@ import pytest
 
 from mavplan.mission import items as mi
 from mavplan.errors import EnvelopeError, InputError
-from mavplan.flight.fly import ArduPlaneParams, dryden_gusts, fly_mission, params_from
-from mavplan.io.formats import home_item
+from mavplan.flight.fly import fly_mission
+from mavplan.flight.params import ArduPlaneParams, params_from
+from mavplan.flight.turbulence import dryden_gusts
+from mavplan.mission.items import home_item
 from mavplan.core.geodesy import deg_to_e7, enu_to_geodetic
 from mavplan.core.scenario import scenario_from_dict
 

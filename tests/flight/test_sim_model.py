@@ -7,7 +7,7 @@ import math
 import pytest
 
 from mavplan.errors import EnvelopeError
-from mavplan.flight.fly import FT, STALL_SPEED_M_S, aircraft_root, load_model, trim
+from mavplan.flight.jsbsim_model import FT, STALL_SPEED_M_S, aircraft_root, load_model, trim
 
 pytestmark = pytest.mark.sim
 
@@ -72,3 +72,23 @@ def test_model_files_ship_with_the_package():
     for rel in ("aircraft/mpuav/mpuav.xml", "aircraft/mpuav/Engines/mpuav_motor.xml",
                 "aircraft/mpuav/Engines/mpuav_prop.xml"):
         assert (root / rel).is_file(), rel
+
+
+@pytest.mark.slow
+def test_the_bundled_envelope_table_is_what_the_model_measures():
+    """core.aircraft's table (what `aircraft = "mpuav"` plans with) equals a fresh measurement from trims."""
+    from dataclasses import asdict
+
+    from mavplan.core.aircraft import AIRCRAFT
+    from mavplan.flight.jsbsim_model import measure_envelope
+
+    m = measure_envelope()
+    assert asdict(m.envelope) == asdict(AIRCRAFT["mpuav"])
+    assert STALL_SPEED_M_S <= m.stall_speed_m_s < m.envelope.airspeed_min_m_s / 1.25
+    # the derived limits really hold on the model: a trimmed climb at climb_rate_max and a steady idle glide
+    # at sink_rate_max both exist at airspeed_max; the climb also at airspeed_min
+    env = m.envelope
+    for v in (env.airspeed_min_m_s, env.airspeed_max_m_s):
+        trim(load_model(), v, math.degrees(math.asin(env.climb_rate_max_m_s / v)))
+    tr = trim(load_model(), env.airspeed_max_m_s, -math.degrees(math.asin(env.sink_rate_max_m_s / env.airspeed_max_m_s)))
+    assert tr.throttle > 0.0

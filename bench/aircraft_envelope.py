@@ -1,0 +1,46 @@
+"""Measure the flight envelope of the bundled JSBSim UAV (mpuav) from trims, and compare it with the table.
+
+    python bench/aircraft_envelope.py
+
+Prints the raw measurement (stall speed, power-limited top speed, the half-throttle speed, the full-throttle
+climb rate and the idle-glide sink rate across the band), the envelope derived from it by the rules of
+``mavplan.flight.jsbsim_model.measure_envelope``, and the table the scenario's ``aircraft = "mpuav"`` uses
+(``mavplan.core.aircraft.AIRCRAFT``).  Each trim is a fresh JSBSim instance at sea level in calm air.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import asdict
+
+
+def main() -> int:
+    from mavplan.core.aircraft import AIRCRAFT
+    from mavplan.flight.jsbsim_model import (CLIMB_RESERVE, STALL_MARGIN, THROTTLE_RESERVE, TURN_STALL_MARGIN,
+                                             measure_envelope)
+
+    t0 = time.perf_counter()
+    m = measure_envelope()
+    wall = time.perf_counter() - t0
+    print(f"mpuav, sea level, calm air ({wall:.1f} s of trims)")
+    print(f"  stall speed (lowest level trim)          {m.stall_speed_m_s:6.2f} m/s")
+    print(f"  top speed (highest level trim)           {m.level_max_speed_m_s:6.2f} m/s")
+    print(f"  level flight at {THROTTLE_RESERVE:.0%} throttle               {m.half_throttle_speed_m_s:6.2f} m/s")
+    print("  airspeed   full-throttle climb   idle-glide sink  (m/s)")
+    sinks = dict(m.idle_sink_m_s)
+    for v, climb in m.full_throttle_climb_m_s:
+        print(f"  {v:8.2f}   {climb:19.2f}   {sinks.get(v, float('nan')):15.2f}")
+    print(f"rules: airspeed_min = {STALL_MARGIN} x stall; airspeed_max = {THROTTLE_RESERVE:.0%}-throttle speed "
+          f"(at most ArduPlane's AIRSPEED_MAX 22); climb = {CLIMB_RESERVE} x the band's smallest full-throttle "
+          f"climb; sink = idle glide at airspeed_max; bank: stall x {TURN_STALL_MARGIN} in a turn at airspeed_min")
+    print("measured envelope:", asdict(m.envelope))
+    table = asdict(AIRCRAFT["mpuav"])
+    print("table (core.aircraft):", table)
+    differ = {k: (table[k], v) for k, v in asdict(m.envelope).items() if table[k] != v}
+    print("table matches the measurement" if not differ else f"table differs (table, measured): {differ}")
+    return 0 if not differ else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
