@@ -52,7 +52,7 @@ class SweepSettings:
 def load_input(path: str | Path, *, scenario_file: str | None = None, params_file: str | None = None,
                time_limit_s: float = 60.0) -> SweepInput:
     """A scenario (.toml: planned, then the default mission), a plan.json, or a mission file with ``scenario_file``."""
-    from mavplan.mission.build import build_mission, load_checked_plan
+    from mavplan.mission.build import build_mission, load_saved_plan
     from mavplan.plan.solve import plan
 
     path = Path(path)
@@ -65,8 +65,8 @@ def load_input(path: str | Path, *, scenario_file: str | None = None, params_fil
         if time_limit_s != 60.0:
             replay += ["--time-limit", f"{time_limit_s:g}"]
     elif suffix == ".json":
-        scenario, traj = load_checked_plan(path)
-        mission = build_mission(scenario, traj)
+        saved = load_saved_plan(path)  # its mission as exported: built with the options the file carries
+        scenario, mission = saved.scenario, build_mission(saved.scenario, saved.trajectory, saved.options_for())
     else:
         if not scenario_file:
             raise InputError(f"{path}: a mission file needs --scenario S.toml (the boxes, start and goal it flies)")

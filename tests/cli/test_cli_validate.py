@@ -10,6 +10,7 @@ import pytest
 from mavplan.cli import main
 from mavplan.io.formats import write_waypoints
 from mavplan.core.trajectory import plan_to_json
+from mavplan.mission.options import MissionOptions
 
 from flight.test_flight import mission as straight_mission  # noqa: E402  (tests/ is on sys.path under pytest)
 from flight.test_flight import scenario as flight_scenario
@@ -44,7 +45,7 @@ max_m = [10.0, 210.0, 60.0]
 def _plan_file(tmp_path, paper_plan_of, n):
     scenario, traj = paper_plan_of(n)
     path = tmp_path / f"paper-{n}.json"
-    path.write_text(plan_to_json(scenario, traj))
+    path.write_text(plan_to_json(scenario, traj, MissionOptions().to_dict()))  # as `mavplan plan --json` writes it
     return path
 
 
