@@ -23,6 +23,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="mavplan's tightened model (default) or the paper's literal one")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    p.add_argument("--obstacles", metavar="FILE", help="add obstacles from a GeoJSON FeatureCollection of "
+                   "Polygon/MultiPolygon footprints (z_max_m or height_m) or a QGroundControl .plan's geofence")
+    p.add_argument("--fence-ceiling-m", type=float, metavar="M", help="height above home up to which a .plan's "
+                   "exclusion zones are obstacles (default: the scenario's planner.ceiling_z_m)")
     export.add_mission_arguments(p)
     upload.add_upload_arguments(p)
     until_safe.add_validate_arguments(p)
@@ -37,6 +41,12 @@ def run(args: argparse.Namespace) -> int:
     if not args.time_limit > 0:
         raise InputError(f"--time-limit must be > 0 s, got {args.time_limit}")
     scenario = load_scenario(args.scenario)
+    if args.obstacles:  # polygons and cylinders from a map file or a QGC geofence (mavplan.io.obstacles_file)
+        from mavplan.core.obstacles import with_solids
+        from mavplan.io.obstacles_file import load_obstacles
+
+        ceiling = args.fence_ceiling_m if args.fence_ceiling_m is not None else scenario.planner.ceiling_z_m
+        scenario = with_solids(scenario, load_obstacles(args.obstacles, scenario.origin, ceiling), args.obstacles)
     named = [out for out in (args.json, args.plot, *(getattr(args, n) for n in export.OUTPUTS)) if out]
     if len({Path(out).resolve() for out in named}) != len(named):
         raise InputError("two outputs name the same file: " + ", ".join(named))
