@@ -27,9 +27,10 @@ N_ITEMS = 200
 
 
 def _truth_ok(vehicle, mission) -> bool:
-    from mavplan.link.verify import compare_items
+    from mavplan.link.verify import ardupilot_expected, compare_items
 
-    return compare_items(tuple(mission.items), vehicle.stored(), seq0_is_home=True).ok
+    return compare_items(tuple(mission.items), vehicle.stored(), seq0_is_home=True,
+                        rules=ardupilot_expected).ok
 
 
 def run_once(kind: str, seed: int, retries: int = 5) -> dict:

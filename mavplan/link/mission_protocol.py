@@ -10,12 +10,20 @@ upload is driven by the vehicle's requests, so we wait 1500 ms for each one (res
 item), plus up to ``retries`` early resends of the last item 250 ms apart in case only it was lost.
 A retry is spent only by silence: any answer from the vehicle in the transaction (a request, an item, an
 INVALID_SEQUENCE ack) restarts the count, because the spec makes out-of-sequence traffic recoverable.  A
-MISSION_ACK with any other error ends the operation with that result's own message (``MISSION_RESULTS``).
+MISSION_ACK with any other error ends the operation with that result's own message (``MISSION_RESULTS``),
+except once the last item has been *re-sent*: the vehicle may have closed the transfer already (its final
+ACK lost), and ArduPilot answers any item outside a transfer with MAV_MISSION_ERROR
+(``GCS_MAVLINK::handle_mission_item`` in ``libraries/GCS_MAVLink/GCS_Common.cpp``), so such a NACK is not a
+refusal: the upload ends unacknowledged and the read-back decides (``UploadOutcome.late_nack``).
+
+Everything that goes on the wire is checked before MISSION_COUNT (``check_wire``); a send that still fails
+after it is a ``SendFailed`` (a LinkError), which the caller follows with a read-back.
 """
 
 from __future__ import annotations
 
 import math
+import struct
 import time
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -28,6 +36,7 @@ Progress = Callable[[str, int, int], None]
 """progress(phase, done, total): called as items move; phase is e.g. 'upload mission'."""
 
 MISSION_ACCEPTED = 0
+MISSION_ERROR = 1
 MISSION_INVALID_SEQUENCE = 13
 MISSION_DENIED = 14
 MISSION_OPERATION_CANCELLED = 15
@@ -92,6 +101,10 @@ class TransferFailed(LinkError):
     """Internal: a transfer ran out of retries (worth another attempt), as opposed to a NACK."""
 
 
+class SendFailed(LinkError):
+    """Internal: a message could not be packed or sent after MISSION_COUNT (the vehicle may hold part of it)."""
+
+
 class MissionRefused(LinkError):
     """Internal: the vehicle answered with an error MISSION_ACK (``result``)."""
 
@@ -103,12 +116,14 @@ class MissionRefused(LinkError):
 @dataclass(frozen=True)
 class UploadOutcome:
     """How an upload ended: ``acked`` False means every item was requested but the final ACK never came
-    (the read-back decides); ``resends`` counts our timeout resends; ``requests`` all requests answered."""
+    (the read-back decides); ``late_nack`` is the MAV_MISSION_RESULT that answered a re-sent last item
+    (None if none); ``resends`` counts our timeout resends; ``requests`` all requests answered."""
 
     acked: bool
     resends: int
     requests: int
     duration_s: float
+    late_nack: int | None = None
 
 
 def item_message(link: VehicleLink, item: MissionItem, seq: int | None = None) -> Any:
@@ -149,6 +164,55 @@ def _nack(what: str, result: int, where: str) -> MissionRefused:
     return MissionRefused(f"{what}: the vehicle refused {where}: {result_text(result)}", result)
 
 
+_INT32 = (-(1 << 31), (1 << 31) - 1)
+_FLOAT32_MAX = 3.4028234663852886e38
+
+
+def _valid_frames() -> frozenset[int]:
+    from mavplan.link.connection import mavlink_module
+
+    frames = mavlink_module().enums["MAV_FRAME"]
+    return frozenset(k for k, e in frames.items() if not e.name.endswith("ENUM_END"))
+
+
+def check_wire(items: tuple[MissionItem, ...], mission_type: int, what: str) -> None:
+    """Refuse (InputError naming the item and field) anything MISSION_ITEM_INT cannot carry: seq/command
+    beyond uint16, a frame that is no MAV_FRAME, current/autocontinue beyond uint8, x/y not int32, params or
+    z infinite or beyond float32 (NaN is allowed on the wire), another mission type."""
+    frames = _valid_frames()
+    if len(items) > 0xFFFF:
+        raise InputError(f"{what}: {len(items)} items do not fit MISSION_COUNT (at most 65535)")
+    for i, it in enumerate(items):
+        where = f"{what}: item {i}"
+        if it.seq != i:
+            raise InputError(f"{where} has seq {it.seq}; items must be numbered 0..{len(items) - 1}")
+        if not isinstance(it.command, int) or not 0 <= it.command <= 0xFFFF:
+            raise InputError(f"{where}: command {it.command} is not a MAV_CMD (uint16)")
+        if it.frame not in frames:
+            raise InputError(f"{where}: frame {it.frame} is not a MAV_FRAME (0..{max(frames)})")
+        for name in ("current", "autocontinue"):
+            v = getattr(it, name)
+            if not isinstance(v, int) or not 0 <= v <= 255:
+                raise InputError(f"{where}: {name} {v} is not a uint8")
+        for name in ("x_lat_e7", "y_lon_e7"):
+            v = getattr(it, name)
+            if not isinstance(v, int) or not _INT32[0] <= v <= _INT32[1]:
+                raise InputError(f"{where}: {name} {v} does not fit MISSION_ITEM_INT's int32")
+        for name in ("param1", "param2", "param3", "param4", "z_alt_m"):
+            v = float(getattr(it, name))
+            if math.isinf(v) or (math.isfinite(v) and abs(v) > _FLOAT32_MAX):
+                raise InputError(f"{where}: {name} {v:g} is infinite or beyond a float32")
+        if it.mission_type != mission_type:
+            raise InputError(f"{where}: mission type {it.mission_type} in a {type_name(mission_type)} upload")
+
+
+def _send(link: VehicleLink, msg: Any, what: str, where: str) -> None:
+    try:
+        link.send(msg)
+    except (struct.error, OverflowError, ValueError, TypeError) as exc:
+        raise SendFailed(f"{what}: could not send {where} after MISSION_COUNT: {exc}") from None
+
+
 def upload_items(link: VehicleLink, items: tuple[MissionItem, ...], mission_type: int,
                  timeouts: Timeouts = Timeouts(), progress: Progress | None = None) -> UploadOutcome:
     """Upload ``items`` (seq 0..n-1) as ``mission_type``; return when the vehicle ACKs them.
@@ -159,15 +223,15 @@ def upload_items(link: VehicleLink, items: tuple[MissionItem, ...], mission_type
     what = f"upload {type_name(mission_type)}"
     if n == 0:
         raise InputError(f"{what}: nothing to upload (use clear to empty the vehicle)")
-    for i, it in enumerate(items):
-        if it.seq != i:
-            raise InputError(f"{what}: item {i} has seq {it.seq}; items must be numbered 0..{n - 1}")
+    check_wire(items, mission_type, what)
     msgs = [item_message(link, it) for it in items]
     t0 = time.monotonic()
     count_msg = link.mav.mission_count_encode(link.target_system, link.target_component, n, mission_type)
     link.send(count_msg)
     highest = -1           # highest seq the vehicle asked for
     last_sent = -1
+    last_resent = False    # the last item went out again on a timeout, after the vehicle asked for it
+    resent_now = False     # the latest item we sent was a timeout resend, not an answer to a request
     retries = resends = requests = quick = 0
     now = time.monotonic()
     silence_deadline = now + timeouts.default_s   # the vehicle drives an upload: wait default_s for it
@@ -198,7 +262,12 @@ def upload_items(link: VehicleLink, items: tuple[MissionItem, ...], mission_type
                 quick_deadline = float("inf")
                 continue
             resends += 1
-            link.send(count_msg if highest < 0 else msgs[last_sent])
+            if highest < 0:
+                link.send(count_msg)
+            else:
+                last_resent = last_resent or last_sent == n - 1
+                resent_now = True
+                _send(link, msgs[last_sent], what, f"item {last_sent}/{n}")
             continue
         mtype = msg.get_type()
         if mtype in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
@@ -207,9 +276,10 @@ def upload_items(link: VehicleLink, items: tuple[MissionItem, ...], mission_type
             seq = int(msg.seq)
             if not 0 <= seq < n:
                 continue  # not a request this upload can answer; the vehicle will re-request
-            link.send(msgs[seq])
+            _send(link, msgs[seq], what, f"item {seq}/{n}")
             requests += 1
             last_sent = seq
+            last_resent = resent_now = False
             retries = quick = 0
             now = time.monotonic()
             silence_deadline = now + timeouts.default_s
@@ -233,13 +303,24 @@ def upload_items(link: VehicleLink, items: tuple[MissionItem, ...], mission_type
                 retries = 0   # recoverable (spec): the vehicle heard us and will re-request
                 silence_deadline = time.monotonic() + timeouts.default_s
                 continue
+            if highest == n - 1 and last_resent:
+                # the vehicle may have closed the transfer (its final ACK lost) and refuses the re-sent item
+                # as one outside any transfer (ArduPilot: MAV_MISSION_ERROR): not a refusal; read back
+                return UploadOutcome(False, resends, requests, time.monotonic() - t0, late_nack=result)
+            if resent_now and result == MISSION_ERROR:
+                # the same rule mid-upload: the vehicle holds no transfer any more (rebooted, or cancelled
+                # with an ACK we lost), so this is worth a fresh MISSION_COUNT, not a refusal of the item
+                raise TransferFailed(f"{what}: the vehicle answered re-sent item {last_sent}/{n} with "
+                                     f"{result_text(result)}: it has no upload open any more (rebooted or "
+                                     f"timed out)")
             where = "the item count" if highest < 0 else f"item {max(highest, 0)}/{n}"
             raise _nack(what, result, where)
 
 
 def download_items(link: VehicleLink, mission_type: int, timeouts: Timeouts = Timeouts(),
-                   progress: Progress | None = None) -> tuple[MissionItem, ...]:
-    """Read the vehicle's ``mission_type`` list; raise MissionRefused / TransferFailed."""
+                   progress: Progress | None = None, legacy: set[int] | None = None) -> tuple[MissionItem, ...]:
+    """Read the vehicle's ``mission_type`` list; raise MissionRefused / TransferFailed.  The seqs the vehicle
+    sent as legacy float MISSION_ITEM are added to ``legacy`` (their lat/lon carry float32 degrees)."""
     what = f"download {type_name(mission_type)}"
     req_list = link.mav.mission_request_list_encode(link.target_system, link.target_component, mission_type)
     link.send(req_list)
@@ -287,6 +368,8 @@ def download_items(link: VehicleLink, mission_type: int, timeouts: Timeouts = Ti
             if int(msg.seq) != len(items):
                 continue  # out of sequence: dropped; the right one is re-requested on timeout
             items.append(item_from_message(msg))
+            if legacy is not None and mtype == "MISSION_ITEM":
+                legacy.add(len(items) - 1)
             last_progress = time.monotonic()
             if progress:
                 progress(what, len(items), count)

@@ -1,11 +1,15 @@
-"""Compare what the vehicle holds with what was sent, item by item, and say exactly how they differ.
+"""Compare what the vehicle holds with what was sent, item by item, on the vehicle's terms.
 
-Equal means: same command; same frame, where the INT and non-INT spellings of a frame are the same frame
-(``mavplan.mission.items.FRAME_CANONICAL``: ArduPilot reads MAV_FRAME_GLOBAL_RELATIVE_ALT_INT back as
-MAV_FRAME_GLOBAL_RELATIVE_ALT); param1..4 equal as the float32 the wire carries (NaN equals NaN); latitude
-and longitude equal in degE7, exactly; altitude within 1 cm (ArduPilot stores centimetres).  ``current``
-and ``autocontinue`` are not compared: ArduPilot does not store them.  When the vehicle is ArduPilot, seq 0
-reads back as its own home (frame GLOBAL, altitude AMSL), so only its command is compared.
+The sent items first go through the vehicle's storage rules (``rules``: for ArduPilot
+``ardupilot_expected``, built on ``mavplan.link.ardupilot_storage``: frames it does not keep read back as 0,
+params it does not keep as 0, integer fields truncated, altitudes in centimetres).  Then equal means: same
+command; same frame (the INT and non-INT spellings of a frame are the same frame,
+``mavplan.mission.items.FRAME_CANONICAL``); param1..4 equal as float32 (NaN equals NaN); latitude and
+longitude equal in degE7, exactly (within the float32 rounding of degrees for an item the vehicle sent as
+legacy float MISSION_ITEM, ``legacy``); altitude within 1 cm; ``autocontinue`` equal when asked
+(``autocontinue=True``, for vehicles that store it; ArduPilot always reads back 1).  ``current`` is never
+compared.  When the vehicle is ArduPilot, seq 0 reads back as its own home (frame GLOBAL, altitude AMSL),
+so only its command is compared.
 
 A failed upload to ArduPilot leaves a *mixed* mission (it writes items in place as they arrive): the first
 items are new, the rest are whatever was there before.  ``Comparison.describe`` says so.
@@ -16,10 +20,22 @@ from __future__ import annotations
 import math
 import struct
 from dataclasses import dataclass
+from typing import Callable
 
+from mavplan.link import ardupilot_storage as aps
 from mavplan.mission.items import FRAME_CANONICAL, MissionItem
 
 ALT_TOLERANCE_M = 0.01
+Rules = Callable[[MissionItem], MissionItem]
+
+
+def ardupilot_expected(item: MissionItem) -> MissionItem:
+    """``item`` as ArduPlane reads it back (``ardupilot_storage.readback``); an item outside the model, or
+    one ArduPlane would refuse, is expected as sent (a refusal then shows as a difference)."""
+    try:
+        return aps.readback(item)
+    except (aps.StorageError, aps.NotModelled):
+        return item
 
 
 def _f32(x: float) -> float:
@@ -36,8 +52,16 @@ def _same_param(a: float, b: float) -> bool:
     return fa == fb
 
 
-def item_differences(sent: MissionItem, got: MissionItem, home_row: bool = False) -> tuple[str, ...]:
-    """Human-readable differences between a sent item and the one read back ('' tuple when equal)."""
+def _degree_slack_e7(e7: int) -> float:
+    """How far in degE7 a float32 number of degrees can be from ``e7``: two float32 steps (ArduPilot rounds
+    twice: the int to float, then the product with 1e-7f), plus 1."""
+    deg = abs(e7) / 1e7
+    return 2.0 * math.ulp(_f32(deg)) * 2 ** 29 * 1e7 + 1.0 if deg else 1.0
+
+
+def item_differences(sent: MissionItem, got: MissionItem, home_row: bool = False, *,
+                     autocontinue: bool = False, legacy: bool = False) -> tuple[str, ...]:
+    """Human-readable differences between an (expected) sent item and the one read back (() when equal)."""
     out: list[str] = []
     if sent.command != got.command:
         out.append(f"command {sent.command} sent, {got.command} on board")
@@ -49,13 +73,14 @@ def item_differences(sent: MissionItem, got: MissionItem, home_row: bool = False
         a, b = getattr(sent, f"param{k}"), getattr(got, f"param{k}")
         if not _same_param(a, b):
             out.append(f"param{k} {a:g} sent, {b:g} on board")
-    if sent.x_lat_e7 != got.x_lat_e7:
-        out.append(f"latitude {sent.x_lat_e7} sent, {got.x_lat_e7} on board (degE7)")
-    if sent.y_lon_e7 != got.y_lon_e7:
-        out.append(f"longitude {sent.y_lon_e7} sent, {got.y_lon_e7} on board (degE7)")
+    for name, a, b in (("latitude", sent.x_lat_e7, got.x_lat_e7), ("longitude", sent.y_lon_e7, got.y_lon_e7)):
+        if a != b and not (legacy and abs(a - b) <= _degree_slack_e7(a)):
+            out.append(f"{name} {a} sent, {b} on board (degE7)")
     za, zb = float(sent.z_alt_m), float(got.z_alt_m)
     if not (abs(za - zb) <= ALT_TOLERANCE_M + 1e-6 or (math.isnan(za) and math.isnan(zb))):
         out.append(f"altitude {za:.2f} m sent, {zb:.2f} m on board")
+    if autocontinue and sent.autocontinue != got.autocontinue:
+        out.append(f"autocontinue {sent.autocontinue} sent, {got.autocontinue} on board")
     return tuple(out)
 
 
@@ -123,11 +148,15 @@ class Comparison:
 
 
 def compare_items(sent: tuple[MissionItem, ...], onboard: tuple[MissionItem, ...], seq0_is_home: bool,
-                  what: str = "mission") -> Comparison:
-    """Compare item by item (see the module docstring for what equal means)."""
+                  what: str = "mission", *, rules: Rules | None = None, autocontinue: bool = False,
+                  legacy: frozenset[int] = frozenset()) -> Comparison:
+    """Compare item by item (see the module docstring for what equal means): ``rules`` maps a sent item
+    to what the vehicle reads back (None: as sent); ``legacy``: seqs read back as float MISSION_ITEM."""
     diffs = []
     for i in range(min(len(sent), len(onboard))):
-        d = item_differences(sent[i], onboard[i], home_row=(seq0_is_home and i == 0))
+        expected = rules(sent[i]) if rules is not None else sent[i]
+        d = item_differences(expected, onboard[i], home_row=(seq0_is_home and i == 0),
+                             autocontinue=autocontinue, legacy=i in legacy)
         if d:
             diffs.append((i, d))
     return Comparison(what, len(sent), len(onboard), tuple(diffs), seq0_is_home)

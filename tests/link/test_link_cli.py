@@ -7,9 +7,10 @@ from dataclasses import replace
 import pytest
 
 from mavplan.cli import main
-from mavplan.io.formats import read_waypoints, write_waypoints
+from mavplan.io.wpl import read_waypoints, write_waypoints
 from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
-from mavplan.link.verify import compare_items
+from mavplan.link.mission_protocol import _shortest
+from mavplan.link.verify import ardupilot_expected, compare_items
 
 pytestmark = [pytest.mark.link, pytest.mark.slow]
 
@@ -35,7 +36,7 @@ def test_upload_then_download_round_trip(tmp_path, wp_file, capsys):
     assert "verified by read-back: 40 mission items" in err
     assert "already exists" in err
     sent, back = read_waypoints(wp_file), read_waypoints(out)
-    assert compare_items(sent.items, back.items, seq0_is_home=True).ok
+    assert compare_items(sent.items, back.items, seq0_is_home=True, rules=ardupilot_expected).ok
 
 
 def test_mixed_mission_after_a_nack_exits_7(wp_file, capsys):
@@ -104,7 +105,7 @@ def test_plan_upload_option_sends_a_planned_mission_with_its_params(paper_plan_o
     with FakeVehicle.udp(QUICK) as v:
         args = build_parser().parse_args(["plan", "x.toml", "--upload", v.url, *FAST, "--set-params"])
         upload_from_args(args, mission)
-    assert compare_items(mission.items, v.stored(), seq0_is_home=True).ok
+    assert compare_items(mission.items, v.stored(), seq0_is_home=True, rules=ardupilot_expected).ok
     assert all(abs(v.params[n] - value) < 1e-4 for n, value in mission.params)
     assert f"{len(mission.params)} parameters set and read back" in capsys.readouterr().err
 
@@ -112,7 +113,7 @@ def test_plan_upload_option_sends_a_planned_mission_with_its_params(paper_plan_o
 def test_download_from_a_px4_vehicle_whose_first_item_is_a_do_command(tmp_path, capsys):
     """PX4 holds no home row: its seq 0 may be DO_CHANGE_SPEED at 0,0.  The download must still write the
     file (home row from the first waypoint) and reading it as PX4 must give back exactly what is on board."""
-    from mavplan.io.formats import read_mission
+    from mavplan.io.mission_file import read_mission
     from mavplan.mission.items import MissionItem
 
     px4 = sample_mission(12, seed=3)
@@ -144,6 +145,9 @@ def test_downloaded_file_shows_the_values_uploaded_not_their_float32_widening(tm
         assert main(["upload", str(wp_file), "--to", v.url, *FAST, "--quiet"]) == 0
         out = tmp_path / "onboard.waypoints"
         assert main(["download", "--from", v.url, "--out", str(out), *FAST, "--quiet"]) == 0
-    sent = wp_file.read_text().splitlines()[2:]     # after the header and ArduPilot's home row
+    m = read_waypoints(wp_file)   # what ArduPlane keeps of it (frame 0 for DO_ commands, whole cm), as decimals
+    kept = [replace(e, z_alt_m=_shortest(e.z_alt_m), **{f"param{k}": _shortest(getattr(e, f"param{k}")) for k in
+                                                          (1, 2, 3, 4)}) for e in map(ardupilot_expected, m.items)]
+    sent = write_waypoints(replace(m, items=tuple(kept))).splitlines()[2:]   # after the header and the home row
     back = out.read_text().splitlines()[2:]
     assert back == sent      # e.g. 101.37000000, not 101.37000274658203

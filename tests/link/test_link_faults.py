@@ -13,7 +13,7 @@ from mavplan.errors import LinkError, MissionMismatchError
 from mavplan.link import Timeouts, connect, upload_mission
 from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
 from mavplan.link.mission_protocol import MISSION_RESULTS
-from mavplan.link.verify import compare_items
+from mavplan.link.verify import ardupilot_expected, compare_items
 
 pytestmark = [pytest.mark.link, pytest.mark.slow]
 
@@ -35,7 +35,8 @@ def vehicle_link(config=QUICK, old=OLD.items, **connect_kw):
 
 
 def onboard_vs(vehicle, mission):
-    return compare_items(tuple(mission.items), vehicle.stored(), seq0_is_home=True)
+    return compare_items(tuple(mission.items), vehicle.stored(), seq0_is_home=True,
+                        rules=ardupilot_expected)
 
 
 NACKS = [r for r in MISSION_RESULTS if r not in (0, 13)]

@@ -11,6 +11,8 @@ import threading
 
 import pytest
 
+from mavplan.cli import main
+from mavplan.io.wpl import read_waypoints, write_waypoints
 from mavplan.link import Timeouts, connect, download_mission, upload_mission
 from mavplan.link.testing.fake_vehicle import sample_mission
 from mavplan.link.transport import free_port
@@ -55,21 +57,40 @@ def mavsdk_vehicle():
 
 
 def _expected(mission):
-    return [(it.seq, it.command, it.frame, it.x_lat_e7, it.y_lon_e7, pytest.approx(it.z_alt_m, abs=1e-4),
-             it.param1, it.param2, it.param3, 0) for it in mission.items]
+    """What a vehicle without a home row must hold: the ArduPilot mission's items after its home row,
+    renumbered from 0 (the home row is never flown)."""
+    return [(k, it.command, it.frame, it.x_lat_e7, it.y_lon_e7, pytest.approx(it.z_alt_m, abs=1e-4),
+             it.param1, it.param2, it.param3, 0) for k, it in enumerate(mission.items[1:])]
 
 
-def test_upload_200_items_to_mavsdk_is_verified_and_mavsdk_holds_them(mavsdk_vehicle):
+def test_upload_200_items_to_mavsdk_is_verified_and_mavsdk_holds_them_without_the_home_row(mavsdk_vehicle):
     mission = sample_mission(200, seed=4)
     link = connect(mavsdk_vehicle.url, heartbeat_timeout_s=5)
     try:
-        assert not link.is_ardupilot   # MAVSDK says MAV_AUTOPILOT_GENERIC: seq 0 is compared like any item
+        assert not link.is_ardupilot   # MAVSDK says MAV_AUTOPILOT_GENERIC: no home row in its mission
         report = upload_mission(link, mission, Timeouts())
     finally:
         link.close()
-    assert report.verified == {"mission": 200}
+    assert report.verified == {"mission": 199}
+    assert any("not sent" in n and "numbered from 0" in n for n in report.notes)
     assert mavsdk_vehicle.got.wait(5)
-    assert mavsdk_vehicle.missions[-1] == _expected(mission)
+    held = mavsdk_vehicle.missions[-1]
+    assert held == _expected(mission)
+    assert held[0][1] == 22 and held[0][0] == 0      # its first item is the take-off, not the home row
+
+
+def test_cli_upload_of_a_waypoints_file_to_mavsdk_does_not_send_the_home_row(mavsdk_vehicle, tmp_path, capsys):
+    """`mavplan upload p.waypoints --to <MAVSDK>`: the vehicle's first item is the first real item."""
+    path = tmp_path / "p.waypoints"
+    mission = sample_mission(28, seed=6)
+    path.write_text(write_waypoints(mission))
+    assert main(["upload", str(path), "--to", mavsdk_vehicle.url, "--heartbeat-timeout-s", "5"]) == 0
+    assert mavsdk_vehicle.got.wait(5)
+    held = mavsdk_vehicle.missions[-1]
+    assert len(held) == 27 and held == _expected(read_waypoints(path))
+    assert (held[0][1], held[0][2]) == (22, 6)       # NAV_TAKEOFF relative-alt, not the home row (frame 0)
+    assert not any(it[2] == 0 and it[1] == 16 for it in held)  # no absolute-altitude home waypoint at all
+    assert "verified by read-back: 27 mission items" in capsys.readouterr().err
 
 
 def test_download_from_mavsdk_and_replace_its_mission(mavsdk_vehicle):
@@ -77,10 +98,10 @@ def test_download_from_mavsdk_and_replace_its_mission(mavsdk_vehicle):
     link = connect(mavsdk_vehicle.url, heartbeat_timeout_s=5)
     try:
         upload_mission(link, first)
-        assert upload_mission(link, second).verified == {"mission": 12}
+        assert upload_mission(link, second).verified == {"mission": 11}
         got = download_mission(link, fence=False)
     finally:
         link.close()
     assert [(i.command, i.x_lat_e7, i.y_lon_e7) for i in got.items] == \
-           [(i.command, i.x_lat_e7, i.y_lon_e7) for i in second.items]
+           [(i.command, i.x_lat_e7, i.y_lon_e7) for i in second.items[1:]]
     assert len(mavsdk_vehicle.missions) == 2

@@ -16,7 +16,7 @@ from mavplan.link import Timeouts, clear_mission, connect, download_mission, upl
 from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
 from mavplan.link.testing.fault_proxy import FaultProxy
 from mavplan.link.transport import memory_pair
-from mavplan.link.verify import compare_items
+from mavplan.link.verify import ardupilot_expected, compare_items
 
 pytestmark = [pytest.mark.link, pytest.mark.slow]
 
@@ -36,7 +36,8 @@ def vehicle_link(config: FakeVehicleConfig = QUICK_VEHICLE, old=(), target_syste
 
 def holds(vehicle: FakeVehicle, mission) -> bool:
     """The vehicle's own storage equals the mission (seq 0 is its home)."""
-    cmp = compare_items(tuple(mission.items), vehicle.stored(), seq0_is_home=True)
+    cmp = compare_items(tuple(mission.items), vehicle.stored(), seq0_is_home=True,
+                        rules=ardupilot_expected)
     return cmp.ok
 
 
@@ -68,7 +69,9 @@ def test_download_returns_what_ardupilot_stores():
         got = download_mission(link, FAST, fence=False)
     assert len(got.items) == 12
     assert got.items[0].x_lat_e7 == v.cfg.home_lat_e7            # home row
-    assert all(it.frame == FRAME_GLOBAL_RELATIVE_ALT for it in got.items[1:])  # non-INT spelling
+    # non-INT spelling for positions; no frame (0) for DO_CHANGE_SPEED, which ArduPilot stores without one
+    assert all(it.frame == (FRAME_GLOBAL_RELATIVE_ALT if it.command != 178 else 0) for it in got.items[1:])
+    assert got.items[2].command == 178 and mission.items[2].frame == 2 and (got.items[2].x_lat_e7, got.items[2].z_alt_m) == (0, 0)
     for sent, back in zip(mission.items[1:], got.items[1:]):
         assert (back.command, back.x_lat_e7, back.y_lon_e7) == (sent.command, sent.x_lat_e7, sent.y_lon_e7)
         assert abs(back.z_alt_m - sent.z_alt_m) <= 0.01

@@ -14,11 +14,11 @@ import pytest
 
 from mavplan.cli import main
 from mavplan.errors import LinkError
-from mavplan.io.formats import write_waypoints
+from mavplan.io.wpl import write_waypoints
 from mavplan.link import Timeouts, connect, upload_mission
 from mavplan.link import connection
 from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
-from mavplan.link.verify import compare_items
+from mavplan.link.verify import ardupilot_expected, compare_items
 
 pytestmark = [pytest.mark.link, pytest.mark.slow]
 
@@ -169,7 +169,7 @@ def test_a_real_signed_vehicle_passes_and_the_session_is_its_stream(wp_file):
             assert upload_mission(link, mission, TIMEOUTS).verified == {"mission": 20}
         finally:
             link.close()
-    assert compare_items(mission.items, v.stored(), seq0_is_home=True).ok
+    assert compare_items(mission.items, v.stored(), seq0_is_home=True, rules=ardupilot_expected).ok
 
 
 def test_a_vehicle_whose_clock_is_not_synced_still_passes(wp_file, capsys):

@@ -13,7 +13,7 @@ from mavplan.errors import InputError, LinkError
 from mavplan.link import Timeouts, connect, upload_mission
 from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig, sample_mission
 from mavplan.link.transport import Endpoint, FdTransport, free_port, open_transport, parse_url
-from mavplan.link.verify import compare_items
+from mavplan.link.verify import ardupilot_expected, compare_items
 
 pytestmark = pytest.mark.link
 
@@ -114,7 +114,7 @@ def _upload_through(url_for_gcs, vehicle, mavfile_class):
         assert upload_mission(link, mission, FAST).verified == {"mission": 25}
     finally:
         link.close()
-    assert compare_items(tuple(mission.items), vehicle.stored(), seq0_is_home=True).ok
+    assert compare_items(tuple(mission.items), vehicle.stored(), seq0_is_home=True, rules=ardupilot_expected).ok
 
 
 def test_tcp_client_like_sitl_5760():

@@ -1,6 +1,8 @@
-"""An ArduPilot-like fake vehicle for tests and benchmarks, written from what ArduPlane SITL shows.
+"""An ArduPilot-like fake vehicle for tests and benchmarks, written from ArduPilot's sources.
 
-Behaviour copied from ArduPilot (GCS_MAVLink/MissionItemProtocol), not from its code:
+Behaviour written from ArduPilot's ``libraries/GCS_MAVLink/MissionItemProtocol.cpp``,
+``MissionItemProtocol_Waypoints.cpp``, ``MissionItemProtocol_Fence.cpp``, ``GCS_Common.cpp``
+(``GCS_MAVLINK::handle_mission_item``) and ``libraries/AP_Mission/AP_Mission.cpp`` (not copied):
 
 * it requests items with the legacy MISSION_REQUEST (``legacy_request``), re-requests the expected item
   every ``request_interval_s`` (1 s) and cancels with OPERATION_CANCELLED after ``cancel_after_s`` (8 s)
@@ -10,26 +12,39 @@ Behaviour copied from ArduPilot (GCS_MAVLink/MissionItemProtocol), not from its 
   arrive, so an interrupted upload leaves a mixed old/new mission (the fence is committed only when
   complete, as ArduPilot's fence protocol does);
 * seq 0 is home: whatever is uploaded there, it reads back as the vehicle's home (frame GLOBAL, AMSL);
-* items read back as ArduPilot stores them: non-INT frames, altitude in whole centimetres;
+* every item is stored and read back through ``mavplan.link.ardupilot_storage`` (AP_Mission's rules: which
+  params each command keeps and as what type, no frame and no x/y/z for commands without a position,
+  altitude in whole centimetres, frames 3/0/10); an item those rules refuse is NACKed with their result
+  and ends the transfer, as ``MissionItemProtocol::handle_mission_item`` does;
+* an item that arrives when no transfer is open is answered with MAV_MISSION_ERROR
+  (``GCS_MAVLINK::handle_mission_item``: ``if (!prot->receiving)``) — e.g. an item re-sent after the
+  final ACK was lost; a legacy MISSION_ITEM is converted to INT first (degrees × 1e7f, truncated);
+* a request beyond the list (other than seq 0) gets MISSION_COUNT, then MAV_MISSION_ERROR
+  (``MissionItemProtocol_Waypoints::get_item``); a legacy MISSION_REQUEST is answered with MISSION_ITEM
+  (degE7 × 1e-7f as float32);
 * downloads are refused (DENIED) while an upload is in progress; unknown PARAM_SET names get no answer.
 
-Faults (``FakeVehicleConfig``): NACK ``nack_result`` at item ``nack_at_seq`` (-1: at MISSION_COUNT), go
-silent after some items, reboot mid-upload, also emit traffic from a foreign system id, require MAVLink 2
-signing.  ``request_interval_s=0.02`` gives the fast re-requesting vehicle of the benchmark.
+Faults (``FakeVehicleConfig``): NACK ``nack_result`` at item ``nack_at_seq`` (-1: at MISSION_COUNT), lose
+the first ``lose_final_acks`` final MISSION_ACKs, go silent after some items, reboot mid-upload, also emit
+traffic from a foreign system id, require MAVLink 2 signing.  ``request_interval_s=0.02`` gives the fast re-requesting vehicle of the benchmark.
 """
 
 from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
-from mavplan.mission.items import (CMD_NAV_WAYPOINT, FRAME_CANONICAL, FRAME_GLOBAL, MISSION_TYPE_FENCE,
-                           MISSION_TYPE_MISSION, Mission, MissionItem)
+import numpy as np
+
+from mavplan.mission.items import (CMD_NAV_WAYPOINT, FRAME_GLOBAL, MISSION_TYPE_FENCE,
+                           MISSION_TYPE_MISSION, MissionItem)
 from mavplan.link.connection import MavConnection
-from mavplan.link.mission_protocol import item_from_message
+from mavplan.link import ardupilot_storage as aps
+from mavplan.link.testing.fake_store import item_int as _item_int, stored as _stored
 from mavplan.link.testing.fake_params import TimesyncAndParamList
+from mavplan.link.testing.sample import sample_mission  # noqa: F401  (re-exported for tests and benchmarks)
 from mavplan.link.transport import Transport, open_transport
 
 ACCEPTED, ERROR, NO_SPACE, INVALID_SEQUENCE, DENIED, CANCELLED = 0, 1, 4, 13, 14, 15
@@ -54,6 +69,7 @@ class FakeVehicleConfig:
     nack_result: int | None = None
     nack_at_seq: int = 0
     nack_mission_type: int = MISSION_TYPE_MISSION
+    lose_final_acks: int = 0                 # this many final MISSION_ACK ACCEPTED are never sent
     silent_after_items: int | None = None   # stop answering anything (heartbeats too) after this many items
     reboot_at_seq: int | None = None         # after writing this item: drop the upload and stay down a while
     reboot_downtime_s: float = 2.0
@@ -69,36 +85,6 @@ class FakeVehicleConfig:
     })
     """name → (initial value, ArduPilot storage type): PARAM_SET rounds and saturates to the type, as
     ArduPilot's ``set_float`` does; it does not enforce the documented ranges."""
-
-
-def sample_mission(n_items: int = 200, *, seed: int = 0, alt_m: float = 100.0,
-                   fence_vertices: int = 0) -> Mission:
-    """A synthetic ArduPilot mission of ``n_items`` rows (home + takeoff + waypoints + loiter) near SITL's
-    home, with centimetre-odd altitudes and varied params, for tests and benchmarks."""
-    import random
-
-    rng = random.Random(seed)
-    lat0, lon0 = -353632610, 1491652300
-    items = [MissionItem(0, CMD_NAV_WAYPOINT, FRAME_GLOBAL, x_lat_e7=lat0, y_lon_e7=lon0, z_alt_m=584.0)]
-    for i in range(1, n_items):
-        cmd = 22 if i == 1 else (17 if i == n_items - 1 else CMD_NAV_WAYPOINT)
-        items.append(MissionItem(
-            i, cmd, 6, param1=0.0, param2=float(rng.choice([0, 15, 30])), param3=80.0 if cmd == 17 else 0.0,
-            param4=float("nan") if cmd == 17 else 0.0,
-            x_lat_e7=lat0 + i * 137 + rng.randrange(-50, 50), y_lon_e7=lon0 + i * 211 + rng.randrange(-50, 50),
-            z_alt_m=round(alt_m + rng.uniform(-20, 20), 2)))
-    fence = []
-    for k in range(fence_vertices):
-        fence.append(MissionItem(k, 5002, 5, param1=float(fence_vertices), x_lat_e7=lat0 + 2000 + (k % 2) * 900,
-                                 y_lon_e7=lon0 + 3000 + (k // 2) * 900, mission_type=MISSION_TYPE_FENCE))
-    return Mission(tuple(items), lat0 / 1e7, lon0 / 1e7, 584.0, fence=tuple(fence),
-                   params=(("WP_RADIUS", 30.0), ("AIRSPEED_CRUISE", 22.5)))
-
-
-def _stored(item: MissionItem, seq: int) -> MissionItem:
-    """The item as ArduPilot stores it and reads it back: non-INT frame, altitude in centimetres."""
-    return replace(item, seq=seq, frame=FRAME_CANONICAL.get(item.frame, item.frame), current=0, autocontinue=1,
-                   z_alt_m=round(float(item.z_alt_m) * 100.0) / 100.0)
 
 
 class FakeVehicle(TimesyncAndParamList):
@@ -121,6 +107,8 @@ class FakeVehicle(TimesyncAndParamList):
                            y_lon_e7=config.home_lon_e7, z_alt_m=config.home_alt_m)
         self.home = home
         self.mission: list[MissionItem] = [home] + [_stored(it, i + 1) for i, it in enumerate(mission[1:])]
+        self.final_acks_lost = 0
+        self.errors_outside_transfer = 0
         self.fence: list[MissionItem] = []
         self.params = {k: v[0] for k, v in config.params.items()}
         self.lock = threading.Lock()
@@ -323,8 +311,16 @@ class FakeVehicle(TimesyncAndParamList):
         self._request()
 
     def _on_item(self, msg: Any, peer: tuple[int, int], mtype: int) -> None:
+        try:
+            received = _item_int(msg)
+        except aps.StorageError as exc:   # GCS_MAVLINK::handle_mission_item: a legacy item that cannot convert
+            self._ack(peer, exc.result, mtype)
+            return
         if not self.receiving or mtype != self.rx_type:
-            return  # ArduPilot has no transfer to put it in and says nothing
+            # GCS_MAVLINK::handle_mission_item (GCS_Common.cpp): no transfer open for this mission type
+            self.errors_outside_transfer += 1
+            self._ack(peer, ERROR, mtype)
+            return
         if int(msg.seq) != self.request_i:
             self._ack(peer, INVALID_SEQUENCE, mtype)
             return
@@ -338,10 +334,21 @@ class FakeVehicle(TimesyncAndParamList):
             self.nacks_sent += 1
             self._ack(peer, self.cfg.nack_result, mtype)
             return
-        item = _stored(item_from_message(msg), seq)
+        try:   # MissionItemProtocol::handle_mission_item: replace_item / append_item, else ERROR
+            item = _stored(received, seq)
+            if mtype == MISSION_TYPE_MISSION and seq > len(self.mission):
+                raise aps.StorageError(ERROR, "beyond the end of the list")
+            if item.command == 177 and ((item.param1 >= len(self.mission) and item.param1 > self.rx_count - 1)
+                                        or item.param1 == 0):
+                raise aps.StorageError(ERROR, "DO_JUMP to a missing item")   # the DO_JUMP sanity check
+        except aps.StorageError as exc:
+            self.receiving = False
+            self.nacks_sent += 1
+            self._ack(peer, exc.result, mtype)
+            return
         if mtype == MISSION_TYPE_MISSION:
             if seq == 0:
-                pass  # seq 0 is home: ArduPilot keeps its own
+                pass  # seq 0 is home: ArduPilot reads back its own (AP_Mission::read_cmd_from_storage)
             elif seq < len(self.mission):
                 self.mission[seq] = item
             else:
@@ -364,6 +371,9 @@ class FakeVehicle(TimesyncAndParamList):
             if mtype == MISSION_TYPE_FENCE:
                 self.fence = list(self.rx_buffer)
             self.uploads_completed += 1
+            if self.final_acks_lost < self.cfg.lose_final_acks:
+                self.final_acks_lost += 1
+                return
             self._ack(peer, ACCEPTED, mtype)
             return
         self._request()
@@ -374,14 +384,21 @@ class FakeVehicle(TimesyncAndParamList):
             return
         items = self.mission if mtype == MISSION_TYPE_MISSION else self.fence
         seq = int(msg.seq)
+        if mtype == MISSION_TYPE_MISSION and seq != 0 and seq >= len(items):
+            # MissionItemProtocol_Waypoints::get_item: tell the GCS the real size, then refuse
+            self._send(self.mav.mission_count_encode(peer[0], peer[1], len(items), mtype))
+            self._ack(peer, ERROR, mtype)
+            return
         if not 0 <= seq < len(items):
-            self._ack(peer, INVALID_SEQUENCE, mtype)
+            self._ack(peer, INVALID_SEQUENCE, mtype)   # MissionItemProtocol_Fence::get_item
             return
         it = items[seq]
-        if legacy:
+        if legacy:   # AP_Mission::convert_MISSION_ITEM_INT_to_MISSION_ITEM: degE7 × 1e-7f in float32
+            lat = float(np.float32(it.x_lat_e7) * np.float32(1e-7))
+            lon = float(np.float32(it.y_lon_e7) * np.float32(1e-7))
             self._send(self.mav.mission_item_encode(peer[0], peer[1], seq, it.frame, it.command, it.current,
                                                     it.autocontinue, it.param1, it.param2, it.param3, it.param4,
-                                                    it.x_lat_e7 / 1e7, it.y_lon_e7 / 1e7, it.z_alt_m, mtype))
+                                                    lat, lon, it.z_alt_m, mtype))
         else:
             self._send(self.mav.mission_item_int_encode(peer[0], peer[1], seq, it.frame, it.command, it.current,
                                                         it.autocontinue, it.param1, it.param2, it.param3,
