@@ -39,7 +39,8 @@ def test_export_writes_all_four_files(tmp_path, plan_file, capsys):
     assert "mission of" in err
     w = read_mission(outs["waypoints"])
     p = read_mission(outs["plan"])
-    assert w.items == p.items and len(w.items) > 10
+    no_yaw = [dataclasses.replace(it, param4=0.0) for it in p.items]  # .plan: an unset yaw is QGC's null
+    assert w.items == tuple(no_yaw) and len(w.items) > 10
     assert json.loads(outs["geojson"].read_text())["type"] == "FeatureCollection"
     params = dict(read_params(outs["parm"]))
     assert {"AIRSPEED_CRUISE", "WP_RADIUS", "NAVL1_PERIOD", "TECS_HDEM_TCONST", "TECS_SPDWEIGHT"} <= set(params)
@@ -75,7 +76,7 @@ def test_existing_output_is_kept_without_force(tmp_path, plan_file, capsys):
     (["--waypoints", "{d}/a.waypoints", "--max-items", "5"], 2, "more than the limit of 5"),
     (["--params", "{d}/a.parm", "--autopilot", "px4"], 2, "--params writes ArduPilot parameters"),
     (["--waypoints", "{d}/a.waypoints", "--plan", "{d}/a.waypoints"], 2, "same file"),
-    (["--waypoints", "{d}/missing/a.waypoints"], 2, "does not exist"),
+    (["--waypoints", "{d}/plan.json/a.waypoints"], 2, "is not a folder"),
     (["--waypoints", "{d}/a.waypoints", "--end", "rtl"], 5, "RTL from the goal"),
 ])
 def test_bad_requests_fail_with_one_line_and_write_nothing(tmp_path, plan_file, capsys, args, code, match):
@@ -171,3 +172,32 @@ def test_export_json_carries_the_options_and_validate_flies_that_mission(tmp_pat
 def test_validate_refuses_a_plan_json_without_mission_options(tmp_path, plan_file, capsys):
     code, err = _run(capsys, "validate", plan_file)
     assert code == 2 and "carries no mission_options" in err and err.count("\n") == 1
+
+
+def test_parm_comment_gives_the_reason_for_a_value_below_the_documented_range(tmp_path, capsys):
+    from mission.test_mission import _climb
+
+    f = tmp_path / "climb.json"
+    f.write_text(plan_to_json(*_climb(margin_m=2.0, climb_m_s=3.0)))
+    parm = tmp_path / "m.parm"
+    assert _run(capsys, "export", f, "--params", parm, "--quiet")[0] == 0
+    text = parm.read_text()
+    assert "TECS_HDEM_TCONST 0.5\n" in text
+    assert any(line.startswith("# TECS_HDEM_TCONST 0.5 is below ArduPilot's documented 1.0-5.0 s")
+               for line in text.splitlines())
+    assert dict(read_params(parm))["TECS_HDEM_TCONST"] == 0.5  # the comment does not disturb the reader
+
+
+def test_fence_parameters_and_a_note_when_the_fence_protects_nothing(tmp_path, plan_file, capsys):
+    parm = tmp_path / "f.parm"
+    code, err = _run(capsys, "export", plan_file, "--params", parm, "--fence", "--quiet")
+    assert code == 0 and err == ""
+    p = dict(read_params(parm))
+    assert (p["FENCE_ENABLE"], p["FENCE_TYPE"], p["FENCE_ACTION"]) == (1, 4, 1)
+    scenario, traj = swerve()
+    low = Box((150.0, -5.0, -10.0), (160.0, 5.0, 4.0), "low-shed")
+    f = tmp_path / "low.json"
+    f.write_text(plan_to_json(dataclasses.replace(scenario, obstacles=(low,)), traj))
+    code, err = _run(capsys, "export", f, "--params", tmp_path / "g.parm", "--fence", "--quiet")
+    assert code == 0 and "left out" in err and err.count("fence: protects nothing") == 1
+    assert "FENCE_ENABLE" not in dict(read_params(tmp_path / "g.parm"))

@@ -439,3 +439,70 @@ def test_tecs_pitch_limit_leaves_room_above_the_steepest_planned_climb():
     steep = dict(build_mission(*_climb(climb_m_s=4.0)).params)  # 14.9° at 15 m/s
     assert steep["TECS_PITCH_MAX"] >= math.degrees(math.atan2(4.0, 15.0)) + 5.0
     assert steep["PTCH_LIM_MAX_DEG"] >= steep["TECS_PITCH_MAX"]  # TECS takes the smaller of the two
+
+
+def _raised(dz_m: float):
+    """The swerve scenario and plan lifted by ``dz_m`` (start, goal, boxes and trajectory)."""
+    scenario, traj = swerve()
+    up = np.array([0.0, 0.0, dz_m])
+    boxes = tuple(Box(tuple(np.add(b.min_m, up)), tuple(np.add(b.max_m, up)), b.name) for b in scenario.obstacles)
+    scenario = dataclasses.replace(scenario, start_pos_m=tuple(np.add(scenario.start_pos_m, up)),
+                                   goal_pos_m=tuple(np.add(scenario.goal_pos_m, up)), obstacles=boxes)
+    return scenario, dataclasses.replace(traj, pos_m=traj.pos_m + up)
+
+
+@pytest.mark.slow
+@pytest.mark.sim
+def test_takeoff_mission_from_a_start_20_m_high_or_more_is_flown_without_an_out_and_back():
+    # With the start >= 20 m high the take-off item sat on the start point (home, at the start height);
+    # a flight begun at the start flew 400 m back to the first lead-in point and returned (vx down to
+    # -17 m/s), timing out after 75 s instead of reaching the goal in 15 s.
+    from mavplan.flight.fly import fly_mission
+
+    scenario, traj = _raised(25.0)
+    assert scenario.start_pos_m[2] >= 20.0
+    m = build_mission(scenario, traj, MissionOptions(takeoff=True))
+    takeoff = next(it for it in m.items if it.command == mi.CMD_NAV_TAKEOFF)
+    assert (takeoff.x_lat_e7, takeoff.y_lon_e7) == (0, 0) and takeoff.z_alt_m == pytest.approx(35.0)
+    log = fly_mission(scenario, m)
+    assert log.end_reason == "goal"
+    heading = np.asarray(scenario.start_vel_m_s[:2]) / np.linalg.norm(scenario.start_vel_m_s[:2])
+    assert float(np.min(log.vel_m_s[:, :2] @ heading)) > 0.0  # never flies back along the start heading
+    assert log.t_s[-1] < traj.t_s[-1] + 5.0
+
+
+# ------------------------------------------------------------------------------------------------ fence
+
+
+def test_fence_sets_the_parameters_that_make_ardupilot_use_it():
+    scenario, traj = swerve()
+    build = plan_mission(scenario, traj, MissionOptions(fence=True))
+    p = dict(build.mission.params)
+    assert len(mi.fence_polygons(build.mission)) == 1
+    assert (p["FENCE_ENABLE"], p["FENCE_TYPE"], p["FENCE_ACTION"]) == (1.0, 4.0, 1.0)  # polygon; RTL on breach
+    assert "FENCE_ALT_MAX" not in p  # no ceiling
+    assert not any("FENCE" in k for k in dict(build_mission(scenario, traj).params))  # only with --fence
+
+
+def test_the_ceiling_becomes_an_altitude_fence():
+    scenario, traj = swerve()
+    capped = dataclasses.replace(scenario, planner=dataclasses.replace(scenario.planner, ceiling_z_m=60.0))
+    p = dict(build_mission(capped, traj, MissionOptions(fence=True)).params)
+    assert p["FENCE_TYPE"] == 5.0 and p["FENCE_ALT_MAX"] == 60.0  # polygon | max altitude
+
+
+def test_a_fence_that_protects_nothing_says_so_and_enables_nothing():
+    scenario, traj = swerve()
+    low = dataclasses.replace(scenario, obstacles=(Box((150.0, -5.0, -10.0), (160.0, 5.0, 4.0), "low-shed"),))
+    build = plan_mission(low, traj, MissionOptions(fence=True))
+    assert build.mission.fence == () and not any("FENCE" in k for k in dict(build.mission.params))
+    assert any("obstacles[0] (low-shed) left out" in n for n in build.notes)
+    assert sum("protects nothing" in n for n in build.notes) == 1
+
+
+def test_hdem_tconst_below_the_documented_range_carries_its_reason():
+    build = plan_mission(*_climb(margin_m=2.0, climb_m_s=3.0))
+    assert dict(build.mission.params)["TECS_HDEM_TCONST"] == 0.5
+    assert len(build.param_notes) == 1 and "documented 1.0-5.0 s" in build.param_notes[0]
+    level = plan_mission(*swerve())
+    assert dict(level.mission.params)["TECS_HDEM_TCONST"] == 3.0 and level.param_notes == ()
