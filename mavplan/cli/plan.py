@@ -4,10 +4,15 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from mavplan.cli import export, upload
-from mavplan.core.files import check_writable, write_atomic
+from mavplan.core.files import OutputSet
+from mavplan.core.obstacles import with_solids
+from mavplan.core.scenario import load_scenario
+from mavplan.errors import InputError
+from mavplan.io.obstacles_file import load_obstacles
+from mavplan.plan import solve
+from mavplan.plot.plan_plot import image_format, plot_plan
 from mavplan.sweep import until_safe
 
 
@@ -34,28 +39,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mavplan.errors import InputError
-    from mavplan.core.scenario import load_scenario
-    from mavplan.plan.solve import plan
-
     if not args.time_limit > 0:
         raise InputError(f"--time-limit must be > 0 s, got {args.time_limit}")
     scenario = load_scenario(args.scenario)
     if args.obstacles:  # polygons and cylinders from a map file or a QGC geofence (mavplan.io.obstacles_file)
-        from mavplan.core.obstacles import with_solids
-        from mavplan.io.obstacles_file import load_obstacles
-
         ceiling = args.fence_ceiling_m if args.fence_ceiling_m is not None else scenario.planner.ceiling_z_m
         scenario = with_solids(scenario, load_obstacles(args.obstacles, scenario.origin, ceiling), args.obstacles)
-    named = [out for out in (args.json, args.plot, *(getattr(args, n) for n in export.OUTPUTS)) if out]
-    if len({Path(out).resolve() for out in named}) != len(named):
-        raise InputError("two outputs name the same file: " + ", ".join(named))
-    for out in (args.json, args.plot):
+    # Every output is claimed before the solve (an existing file, a duplicate, a folder in the way: exit 2 now,
+    # not after a minute of solving) and written together at the end (mavplan.core.files.OutputSet).
+    outs = OutputSet(force=args.force)
+    for out in (args.json, args.plot, *(getattr(args, n) for n in export.OUTPUTS)):
         if out:
-            check_writable(out, args.force)
+            outs.claim(out)
     if args.plot:
-        from mavplan.plot.plan_plot import image_format
-
         image_format(args.plot)  # an unsupported picture format is refused before the solve
     export.check_mission_outputs(args)
     safe = None
@@ -63,25 +59,24 @@ def run(args: argparse.Namespace) -> int:
         safe = until_safe.from_args(args, scenario, lambda s, t: export.mission_from_args(args, s, t))
         scenario, traj = safe.scenario, safe.trajectory
     else:
-        traj = plan(scenario, time_limit_s=args.time_limit, formulation=args.formulation, quiet=args.quiet)
-    if not args.quiet:
-        print(f"{scenario.name}: {traj.status}, objective {traj.objective:.4f}, gap {traj.mip_gap:.2%}, "
-              f"arrival step {traj.arrival_step}/{traj.n_steps}, {traj.solve_time_s:.2f} s", file=sys.stderr)
+        traj = solve.plan(scenario, time_limit_s=args.time_limit, formulation=args.formulation, quiet=args.quiet)
+    print(f"{scenario.name}: {traj.status}, objective {traj.objective:.4f}, gap {traj.mip_gap:.2%}, "
+          f"arrival step {traj.arrival_step}/{traj.n_steps}, {traj.solve_time_s:.2f} s")  # the result: stdout
     # Build and render everything first: a mission that cannot be made (a loiter circle that does not fit, too
     # many items, ...) must leave no plan.json or picture behind from a command that failed.
     mission = safe.mission if safe else None   # with --validate: the mission that was flown
-    outputs: dict[str, str | bytes] = {}
-    if export.wants_mission(args) or args.upload:
-        mission = mission or export.mission_from_args(args, scenario, traj)
-        outputs.update(export.render_mission_outputs(args, mission, scenario, traj))
-    if args.json:
-        outputs[args.json] = export.plan_json_text(args, scenario, traj)  # carries the mission options
-    if args.plot:
-        from mavplan.plot.plan_plot import plot_plan
-
-        outputs[args.plot] = plot_plan(scenario, traj, args.plot)
-    for path, data in outputs.items():
-        write_atomic(path, data, force=args.force)
-    if args.upload:
+    with outs:
+        if export.wants_mission(args) or args.upload:
+            mission = mission or export.mission_from_args(args, scenario, traj)
+            for path, text in export.render_mission_outputs(args, mission, scenario, traj).items():
+                outs.add(path, text)
+        if args.json:
+            outs.add(args.json, export.plan_json_text(args, scenario, traj))  # carries the mission options
+        if args.plot:
+            outs.add(args.plot, plot_plan(scenario, traj, args.plot))
+        written = outs.commit()
+    if written and not args.quiet:
+        print("mavplan: wrote " + ", ".join(map(str, written)), file=sys.stderr)
+    if args.upload:  # after the files: a failed upload keeps them, to retry with `mavplan upload` (docs/files.md)
         upload.upload_from_args(args, mission)
     return 0

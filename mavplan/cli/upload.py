@@ -152,7 +152,7 @@ def upload_from_args(args: argparse.Namespace, mission: Any) -> None:
     say = _say(args)
     send_params = args.set_params is not None
     if send_params and args.set_params:
-        from mavplan.io.formats import read_params
+        from mavplan.io.parm import read_params
 
         mission = replace(mission, params=read_params(args.set_params))
     if send_params and not mission.params:
@@ -179,7 +179,7 @@ def upload_from_args(args: argparse.Namespace, mission: Any) -> None:
 
 
 def run_upload(args: argparse.Namespace) -> int:
-    from mavplan.io.formats import read_mission
+    from mavplan.io.mission_file import read_mission
     from mavplan.link.transport import parse_url
 
     parse_url(args.url, args.baud)
@@ -192,7 +192,7 @@ def run_upload(args: argparse.Namespace) -> int:
 
 
 def run_download(args: argparse.Namespace) -> int:
-    from mavplan.io.formats import write_waypoints
+    from mavplan.io.wpl import write_waypoints
     from mavplan.link import download_mission
     from mavplan.link.transport import parse_url
     from mavplan.core.files import check_writable, write_atomic

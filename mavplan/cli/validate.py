@@ -77,7 +77,7 @@ def _load(args: argparse.Namespace) -> tuple[Any, Any, Any]:
         return scenario, mission, traj
     if not args.scenario:
         raise InputError(f"{path}: a mission file needs --scenario S.toml (the boxes, start and goal it flies)")
-    from mavplan.io.formats import read_mission
+    from mavplan.io.mission_file import read_mission
 
     scenario = load_scenario(args.scenario)
     return scenario, read_mission(path), None
@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     params = None
     if args.params:
         from mavplan.flight.fly import params_from
-        from mavplan.io.formats import read_params
+        from mavplan.io.parm import read_params
 
         params = read_params(args.params)
         try:

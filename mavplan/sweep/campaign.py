@@ -70,14 +70,14 @@ def load_input(path: str | Path, *, scenario_file: str | None = None, params_fil
     else:
         if not scenario_file:
             raise InputError(f"{path}: a mission file needs --scenario S.toml (the boxes, start and goal it flies)")
-        from mavplan.io.formats import read_mission
+        from mavplan.io.mission_file import read_mission
 
         scenario = load_scenario(scenario_file)
         mission = read_mission(path)
         replay += ["--scenario", str(scenario_file)]
     if params_file:
         from mavplan.flight.fly import params_from
-        from mavplan.io.formats import read_params
+        from mavplan.io.parm import read_params
 
         params = read_params(params_file)
         try:

@@ -91,7 +91,7 @@ def test_no_solution_in_time_exit_4(tmp_path, capsys):
 @pytest.mark.parametrize("args, needle", [
     (["--time-limit", "0"], "--time-limit must be > 0"),
     (["--plot", "{tmp}/plan.gif"], "unsupported picture format"),
-    (["--json", "{tmp}/nofolder/plan.json"], "does not exist"),
+    (["--json", "{tmp}/exists.json/plan.json"], "is not a folder"),
     (["--json", "{tmp}/exists.json"], "already exists"),
     # the later output used to replace the earlier one silently
     (["--json", "{tmp}/p.json", "--waypoints", "{tmp}/./p.json"], "two outputs name the same file"),

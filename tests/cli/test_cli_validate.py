@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from mavplan.cli import main
-from mavplan.io.formats import write_waypoints
+from mavplan.io.wpl import write_waypoints
 from mavplan.core.trajectory import plan_to_json
 from mavplan.mission.options import MissionOptions
 
