@@ -5,7 +5,7 @@ One round: plan → mission → ``fly_many`` over the calm flight plus ``seeds``
 direction drawn uniformly on 0–360° per seed, ``turbulence`` seeded by the seed; seeds 0..N-1, so seeds from N
 on were never flown).  For each box b, c_b = the least clearance any flight kept to it.  The round passes when
 every flight's verdict passes and every c_b ≥ ``floor_m``.  Otherwise each box with c_b < ``floor_m`` gets the
-margin ``margin_b + (floor_m − c_b)`` (``Scenario.with_margins``) and the next round solves again, up to
+margin ``margin_b + (floor_m − c_b)``, rounded up to 0.1 m (``Scenario.with_margins``) and the next round solves again, up to
 ``max_rounds`` rounds.  A failure no margin can cure (a flight that misses the goal or stalls while no box is
 too close, or weather in which the start state cannot be flown) ends the loop at once.  No mission passes →
 ``ValidationFailed`` (exit 8); nothing is written by the caller.
@@ -21,7 +21,7 @@ from typing import Callable
 
 from mavplan.core.scenario import Scenario
 from mavplan.core.trajectory import Trajectory
-from mavplan.errors import InfeasibleError, InputError, NoSolutionError, ValidationFailed
+from mavplan.errors import EnvelopeError, InputError, MavplanError, ValidationFailed
 from mavplan.mission.items import Mission
 from mavplan.plan.solve import plan
 from mavplan.sweep.draws import LEVELS, WIND_MAX_M_S, Range, Weather, draw_weather
@@ -30,8 +30,10 @@ from mavplan.validate import ValidationReport
 
 FLOOR_M = 0.5
 """Default least clearance every validation flight must keep to every real box (metres)."""
-ROUNDS = 6
+ROUNDS = 8
 """Default number of plan-and-fly rounds."""
+GROWTH_STEP_M = 0.1
+"""A margin grows by the excursion below the floor rounded up to this step (at least one step)."""
 
 
 @dataclass(frozen=True)
@@ -96,18 +98,17 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
         margins = tuple(current.margin_of(b) for b in range(len(current.obstacles)))
         try:
             traj = plan(current, time_limit_s=time_limit_s, quiet=True)
-        except (InfeasibleError, NoSolutionError) as exc:
-            if k == 1:
+            mission = make_mission(current, traj)
+        except MavplanError as exc:
+            if k == 1:   # the scenario as given: its own error (infeasible, bad option, ...)
                 raise
             raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: with the margins "
-                                   f"{_margins_text(names, margins)} the plan fails ({exc})") from None
-        mission = make_mission(current, traj)
+                                   f"{_margins_text(names, margins)} grown in round {k - 1} no mission can be "
+                                   f"made ({exc})") from None
         tasks = [FlightTask(scenario.name, current, mission, tuple(mission.params), w) for w in weathers]
         reports = fly_many(tasks, workers=workers, scheduler=scheduler, progress=not quiet)
         if isinstance(reports[0], FlightError) and reports[0].kind == "EnvelopeError":
-            from mavplan.errors import EnvelopeError
-
-            raise EnvelopeError(reports[0].message)
+            raise EnvelopeError(reports[0].message)   # not even the calm flight can start: exit 9
         for w, r in zip(weathers, reports):
             if isinstance(r, FlightError):
                 raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: the flight in "
@@ -124,7 +125,7 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
                   f"least clearance {worst.min_clearance_m:+.2f} m ({_describe(weathers[i_worst])})", file=sys.stderr)
         if ok:
             return SafeResult(current, traj, mission, tuple(rounds))
-        grow = {b: margins[b] + (floor_m - c) for b, c in enumerate(clear) if c < floor_m}
+        grow = {b: margins[b] + _step_up(floor_m - c) for b, c in enumerate(clear) if c < floor_m}
         if not grow:
             bad = next((w, r) for w, r in zip(weathers, reports) if not r.passed)
             raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: the flight in "
@@ -135,6 +136,11 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
                            f"last (margins {_margins_text(names, last.margins_m)}) kept "
                            f"{last.worst.min_clearance_m:+.2f} m ({_describe(last.worst_weather)}; floor "
                            f"{floor_m:g} m), {last.failed} of {last.flights} flights failed")
+
+
+def _step_up(excursion_m: float) -> float:
+    """The excursion rounded up to whole ``GROWTH_STEP_M`` (so a margin that only just fails still grows)."""
+    return GROWTH_STEP_M * math.ceil(excursion_m / GROWTH_STEP_M - 1e-9)
 
 
 def _margins_text(names: list[str], margins: tuple[float, ...]) -> str:
