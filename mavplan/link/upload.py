@@ -18,13 +18,15 @@ from mavplan.errors import LinkError, MissionMismatchError
 from mavplan.mission.items import (FRAME_CANONICAL, FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT, MISSION_TYPE_FENCE,
                            MISSION_TYPE_MISSION, Mission, MissionItem)
 from mavplan.link.connection import VehicleLink
-from mavplan.link.mission_protocol import (Progress, Timeouts, TransferFailed, check_wire, clear_items,
-                                           download_items, result_text, type_name, upload_items, with_attempts)
+from mavplan.link.mission_protocol import (MISSION_DENIED, MISSION_OPERATION_CANCELLED, MissionRefused, Progress,
+                                           Timeouts, TransferFailed, check_wire, clear_items, download_items,
+                                           result_text, type_name, upload_items, with_attempts)
 from mavplan.link.params import ParamOutcome, set_params
 from mavplan.link.vehicle_rules import adapt_to_vehicle, autopilot_name, check_for_vehicle, terms_for
 from mavplan.link.verify import Comparison, compare_items
 
 Log = Callable[[str], None]
+DENIED_WAIT_S = 10.0   # ArduPilot keeps a broken upload open (and refuses downloads) for 8 s
 
 
 @dataclass(frozen=True)
@@ -64,8 +66,20 @@ def _after_failure(link: VehicleLink, items: tuple[MissionItem, ...], mission_ty
     still answered (its read-back worked).  Exit 6 only when none of the new items are on board (the old
     mission stays); any new item on board (a MIXED or truncated new mission) is exit 7."""
     quick = Timeouts(timeouts.default_s, timeouts.item_s, timeouts.retries, 1)
+    # the spec's way for a GCS to end a transfer; ArduPilot ignores it and keeps its upload open (answering a
+    # download with DENIED) until its own 8 s timeout, then cancels it: a DENIED or CANCELLED read-back is retried
+    link.send(link.mav.mission_ack_encode(link.target_system, link.target_component,
+                                          MISSION_OPERATION_CANCELLED, mission_type))
+    deadline = time.monotonic() + DENIED_WAIT_S
     try:
-        _, cmp = read_back(link, items, mission_type, quick)
+        while True:
+            try:
+                _, cmp = read_back(link, items, mission_type, quick)
+                break
+            except MissionRefused as denied:
+                if denied.result not in (MISSION_DENIED, MISSION_OPERATION_CANCELLED) or time.monotonic() > deadline:
+                    raise
+                time.sleep(0.25)
     except LinkError as exc2:
         return LinkError(f"{exc}; then reading back failed too ({exc2}): what the vehicle holds is UNKNOWN and "
                          f"may be a mixed old/new {type_name(mission_type)} — check it before flying"), False

@@ -85,3 +85,23 @@ def test_one_differing_item_is_not_called_a_mixed_mission():
     assert not one_off.ok
     assert "items 7..9 are not" not in text and "MIXED" not in text
     assert "1 of 10 mission items differ on board (seq 7)" in text
+
+
+def test_autocontinue_is_compared_only_when_the_vehicle_stores_it():
+    """Non-ArduPilot vehicles (PX4, MAVSDK) keep autocontinue; ArduPilot always reads back 1."""
+    stop = replace(WP, autocontinue=0)
+    assert item_differences(stop, WP) == ()
+    assert item_differences(stop, WP, autocontinue=True) == ("autocontinue 0 sent, 1 on board",)
+
+
+def test_legacy_float_read_back_differs_only_by_float32_rounding_and_is_not_mixed():
+    new = _mission(10, 100.0)
+    # what a vehicle answering with float MISSION_ITEM gives back: degrees as float32, rounded to degE7
+    import numpy as np
+
+    back = tuple(replace(it, x_lat_e7=round(float(np.float32(it.x_lat_e7 / 1e7)) * 1e7) + 3) for it in new)
+    assert not compare_items(new, back, seq0_is_home=True).ok
+    cmp = compare_items(new, back, seq0_is_home=True, legacy=frozenset(range(10)))
+    assert cmp.ok and not cmp.mixed
+    far = back[:5] + (replace(back[5], x_lat_e7=back[5].x_lat_e7 + 500),) + back[6:]
+    assert compare_items(new, far, seq0_is_home=True, legacy=frozenset(range(10))).diffs[0][0] == 5
