@@ -202,6 +202,10 @@ def load_scenario(path: str | Path) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: malformed TOML: {exc}") from None
+    except RecursionError:  # arrays or inline tables nested thousands deep
+        raise InputError(f"{path}: malformed TOML: nested too deeply") from None
+    except ValueError as exc:  # an integer of more than 4,300 digits (Python's int() limit)
+        raise InputError(f"{path}: malformed TOML: {str(exc).split(';')[0]}") from None
     return scenario_from_dict(data, source=str(path))
 
 
@@ -226,7 +230,10 @@ class _Checker:
     def number(self, value: Any, where: str, *, positive: bool = False, nonneg: bool = False) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(where, f"expected a number, got {_typename(value)}")
-        x = float(value)
+        try:
+            x = float(value)
+        except OverflowError:  # an integer too large for a float
+            raise self.fail(where, f"must be finite, got an integer of {len(str(abs(value)))} digits") from None
         if not math.isfinite(x):
             raise self.fail(where, f"must be finite, got {value}")
         if positive and not x > 0:

@@ -11,7 +11,7 @@ from typing import Any, Literal, get_args
 import numpy as np
 
 from mavplan.errors import InputError
-from mavplan.core.files import read_text
+from mavplan.core.files import read_json
 from mavplan.core.scenario import Scenario, scenario_from_dict
 
 FORMAT = "mavplan-plan/1"
@@ -88,39 +88,68 @@ class Trajectory:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any], source: str = "<plan>") -> "Trajectory":
-        try:
-            t = np.asarray(d["t_s"], dtype=float)
-            pos = np.asarray(d["pos_m"], dtype=float)
-            vel = np.asarray(d["vel_m_s"], dtype=float)
-            acc = np.asarray(d["acc_m_s2"], dtype=float)
-            n = acc.shape[0]
-            if t.shape != (n + 1,) or pos.shape != (n + 1, 3) or vel.shape != (n + 1, 3) or acc.shape != (n, 3):
-                raise InputError(f"{source}: trajectory arrays have inconsistent shapes")
-            for name, arr in (("t_s", t), ("pos_m", pos), ("vel_m_s", vel), ("acc_m_s2", acc)):
-                if not np.all(np.isfinite(arr)):
-                    raise InputError(f"{source}: {name} holds a non-finite value")
-            gap = d.get("mip_gap")
-            arrival = d["arrival_step"]
-            if isinstance(arrival, bool) or not isinstance(arrival, int):  # int() would make 1.5 into step 1
-                raise InputError(f"{source}: arrival_step must be a whole step number, got {arrival!r}")
-            return cls(
-                t_s=t,
-                pos_m=pos,
-                vel_m_s=vel,
-                acc_m_s2=acc,
-                arrival_step=arrival,
-                dt_s=float(d["dt_s"]),
-                objective=float(d["objective"]),
-                mip_gap=float("nan") if gap is None else float(gap),
-                solve_time_s=float(d["solve_time_s"]),
-                status=str(d["status"]),
-            )
-        except KeyError as exc:
-            raise InputError(f"{source}: missing key {exc.args[0]!r}") from None
-        except (TypeError, ValueError) as exc:
-            if isinstance(exc, InputError):
-                raise
-            raise InputError(f"{source}: malformed trajectory: {exc}") from None
+        """The trajectory of a parsed ``plan.json``; every malformed field is an ``InputError`` naming it."""
+        if not isinstance(d, dict):
+            raise InputError(f"{source}: expected an object")
+        t = _array(d, "t_s", 1, source)
+        acc = _array(d, "acc_m_s2", 2, source)
+        pos, vel = _array(d, "pos_m", 2, source), _array(d, "vel_m_s", 2, source)
+        n = acc.shape[0]
+        if t.shape != (n + 1,) or pos.shape != (n + 1, 3) or vel.shape != (n + 1, 3) or acc.shape != (n, 3):
+            raise InputError(f"{source}: trajectory arrays have inconsistent shapes (t_s {t.shape}, pos_m "
+                             f"{pos.shape}, vel_m_s {vel.shape}, acc_m_s2 {acc.shape}; expected N+1, N+1x3, "
+                             f"N+1x3, Nx3)")
+        arrival = _get(d, "arrival_step", source)
+        if isinstance(arrival, bool) or not isinstance(arrival, int):  # int() would make 1.5 into step 1
+            raise InputError(f"{source}: arrival_step must be a whole step number, got {str(arrival)[:40]}")
+        if not 0 <= arrival <= n:
+            raise InputError(f"{source}: arrival_step {arrival} is not a step of the plan (0..{n})")
+        dt = _scalar(d, "dt_s", source)
+        if not dt > 0:
+            raise InputError(f"{source}: dt_s must be > 0, got {dt}")
+        gap = d.get("mip_gap")
+        status = _get(d, "status", source)
+        if status not in STATUSES:
+            raise InputError(f"{source}: status must be one of {', '.join(STATUSES)}, got {str(status)[:40]!r}")
+        return cls(t_s=t, pos_m=pos, vel_m_s=vel, acc_m_s2=acc, arrival_step=arrival, dt_s=dt,
+                   objective=_scalar(d, "objective", source),
+                   mip_gap=float("nan") if gap is None else _scalar(d, "mip_gap", source),
+                   solve_time_s=_scalar(d, "solve_time_s", source), status=status)
+
+
+def _get(d: dict[str, Any], key: str, source: str) -> Any:
+    if key not in d:
+        raise InputError(f"{source}: missing key {key!r}")
+    return d[key]
+
+
+def _scalar(d: dict[str, Any], key: str, source: str) -> float:
+    v = _get(d, key, source)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise InputError(f"{source}: {key} must be a finite number, got {str(v)[:40]}")
+    return float(v)
+
+
+def _array(d: dict[str, Any], key: str, ndim: int, source: str) -> np.ndarray:
+    """A finite float array of ``ndim`` dimensions (a number where an array belongs, a string, a ragged or
+    nested list: ``InputError`` naming ``key``)."""
+    v = _get(d, key, source)
+    if not isinstance(v, list):
+        raise InputError(f"{source}: {key} must be an array, got {type(v).__name__}")
+    try:
+        arr = np.asarray(v, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"{source}: {key} must be {'a list' if ndim == 1 else 'a list of [x, y, z]'} "
+                         "of numbers") from None
+    if arr.ndim != ndim or any(isinstance(x, (str, bool)) for x in _flat(v)):
+        raise InputError(f"{source}: {key} must be {'a list' if ndim == 1 else 'a list of [x, y, z]'} of numbers")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{source}: {key} holds a non-finite value")
+    return arr
+
+
+def _flat(v: list[Any]) -> list[Any]:
+    return [y for x in v for y in (x if isinstance(x, list) else [x])]
 
 
 def plan_to_json(scenario: Scenario, traj: Trajectory, mission_options: dict[str, Any] | None = None) -> str:
@@ -142,11 +171,7 @@ def load_plan_document(path: str | Path) -> tuple[Scenario, Trajectory, Any]:
     """``load_plan`` and the file's ``"mission_options"`` as written (None when absent; checked by
     ``mavplan.mission.options.MissionOptions.from_dict``); raises ``InputError``."""
     path = Path(path)
-    text = read_text(path, "plan")
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
+    doc = read_json(path, "plan")  # nesting too deep, integers too long: one InputError naming the file
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise InputError(f"{path}: not a mavplan plan file (format {FORMAT!r} expected)")
     if "scenario" not in doc:

@@ -121,7 +121,10 @@ def parse_number(text: str, where: str, *, integer: bool = False, allow_nan: boo
     try:
         v = int(text) if integer else float(text)
     except ValueError:
-        raise InputError(f"{where}: {text[:40]!r} is not {'an integer' if integer else 'a number'}") from None
+        what = "an integer" if integer else "a number"
+        if len(text) > 4300:
+            what += " of at most 4,300 digits"
+        raise InputError(f"{where}: {text[:40]!r}{'...' if len(text) > 40 else ''} is not {what}") from None
     if not integer and not math.isfinite(v) and not (allow_nan and math.isnan(v)):
         raise InputError(f"{where}: {text[:40]!r} is not finite")
     return v

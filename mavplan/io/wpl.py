@@ -67,11 +67,12 @@ def read_waypoints(path: str | Path, autopilot: str = "ardupilot") -> mi.Mission
         f = s.split()
         if len(f) != 12:
             raise InputError(f"{where}: expected 12 fields, got {len(f)}")
-        seq, current, frame, command = (int(parse_number(v, where, integer=True)) for v in f[:4])
+        seq, current, frame, command = (int(parse_number(v, f"{where}: {name}", integer=True))
+                                        for v, name in zip(f[:4], ("seq", "current", "frame", "command")))
         params = [parse_number(v, f"{where}: param{i + 1}", allow_nan=True) for i, v in enumerate(f[4:8])]
         x, y, z = (parse_number(v, f"{where}: {name}")
                    for v, name in zip(f[8:11], ("latitude", "longitude", "altitude")))
-        autocontinue = int(parse_number(f[11], where, integer=True))
+        autocontinue = int(parse_number(f[11], f"{where}: autocontinue", integer=True))
         if seq != len(rows):
             raise InputError(f"{where}: seq {seq} out of order (expected {len(rows)})")
         if seq == 0:
