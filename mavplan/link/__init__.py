@@ -2,7 +2,8 @@
 
 Public API::
 
-    connect(url, target_system=, signing_key=, heartbeat_timeout_s=) -> VehicleLink
+    connect(url, target_system=, target_component=, signing_key=, heartbeat_timeout_s=) -> VehicleLink
+        (with a signing key: after a signed TIMESYNC challenge, bound to the stream that answered it)
     upload_mission(link, mission, Timeouts(), send_params=, progress=, log=) -> UploadReport
     download_mission(link, Timeouts(), fence=) -> Mission
     clear_mission(link, Timeouts(), fence=)
@@ -11,8 +12,9 @@ Public API::
 Layers, bottom up: ``transport`` (bytes: pymavlink's ``mavutil`` connections for UDP, TCP and serial,
 and an in-memory pair for tests), ``connection`` (MAVLink 2 packing,
 signing, heartbeat and target selection), ``mission_protocol`` (one mission type up/down/clear),
-``verify`` (item-by-item comparison), ``params`` (PARAM_SET + read-back), ``upload`` (a whole Mission,
-verified).  ``fake_vehicle`` and ``fault_proxy`` are the test bench.
+``verify`` (item-by-item comparison), ``params`` (checks, PARAM_REQUEST_READ, PARAM_SET + read-back),
+``upload`` (a whole Mission, verified).  ``testing/`` holds the test bench: ``fake_vehicle`` (with
+``fake_params``: TIMESYNC and the parameter list) and ``fault_proxy``.
 """
 
 from __future__ import annotations

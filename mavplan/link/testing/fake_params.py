@@ -12,6 +12,11 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from mavplan.link.testing.arduplane_params import arduplane_params
+
+ARDUPLANE_PARAMS: dict[str, tuple[float, str]] = arduplane_params()
+"""name -> (default, storage type), for ``FakeVehicleConfig(params=ARDUPLANE_PARAMS)``."""
+
 
 def _pname(raw: object) -> str:
     if isinstance(raw, bytes):
