@@ -16,7 +16,7 @@ from mavplan.errors import MavplanError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from mavplan.cli import export, plan, sweep, upload, validate
+    from mavplan.cli import export, fake_vehicle, plan, sweep, upload, validate
 
     parser = argparse.ArgumentParser(
         prog="mavplan",
@@ -33,6 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     upload.register(sub)
     validate.register(sub)
     sweep.register(sub)
+    fake_vehicle.register(sub)
     return parser
 
 

@@ -3,7 +3,13 @@ and the ``--upload URL`` option of ``mavplan plan``.
 
 Interface used by ``cli/plan.py``:
   add_upload_arguments(parser)        adds --upload URL (default None) and the shared link options
-  upload_from_args(args, mission)     uploads, verifies by read-back, raises LinkError/MissionMismatchError
+  open_upload_link(args)              checks the options and the link (heartbeat) before a long solve
+  upload_from_args(args, mission, link=None)
+                                      uploads, verifies by read-back, raises LinkError/MissionMismatchError
+
+Before an upload the vehicle's values of the mission's parameters (``--set-params FILE``, the mission's
+own, or the ``.parm`` beside FILE) are read, one PARAM_REQUEST_READ each, and one warning line says which
+differ: they are set after the upload with ``--set-params``, else the mission assumes them.
 
 Exit 0 only when the read-back matches what was sent; 6 for link/protocol errors, 7 when the vehicle holds
 something else (including a mixed old/new mission after a failed upload).
@@ -13,6 +19,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
+from pathlib import Path
 from typing import Any, Callable
 
 from mavplan.errors import InputError
@@ -63,6 +71,9 @@ def add_link_arguments(p: argparse.ArgumentParser, set_params: bool = True) -> N
     g.add_argument("--baud", type=int, default=None, metavar="N", help="serial baud if the URL has none (default 57600)")
     g.add_argument("--target-system", type=int, default=None, metavar="ID",
                    help="the autopilot's MAVLink system id (default: the first autopilot heard)")
+    g.add_argument("--target-component", type=int, default=None, metavar="ID",
+                   help="the autopilot's MAVLink component id (default: that of the first autopilot heartbeat "
+                   "of the system, usually 1)")
     g.add_argument("--signing-key", default=None, metavar="KEY",
                    help="MAVLink 2 signing key: a file (64 hex digits or 32 bytes) or 64 hex digits; never printed")
     g.add_argument("--heartbeat-timeout-s", type=float, default=5.0, metavar="S",
@@ -82,6 +93,8 @@ def add_link_arguments(p: argparse.ArgumentParser, set_params: bool = True) -> N
 def _check_link_args(args: argparse.Namespace) -> None:
     if args.target_system is not None and not 1 <= args.target_system <= 255:
         raise InputError(f"--target-system must be 1..255, got {args.target_system}")
+    if args.target_component is not None and not 1 <= args.target_component <= 255:
+        raise InputError(f"--target-component must be 1..255, got {args.target_component}")
     if args.baud is not None and args.baud <= 0:
         raise InputError(f"--baud must be > 0, got {args.baud}")
     if not args.heartbeat_timeout_s > 0:
@@ -136,32 +149,93 @@ def _connect(args: argparse.Namespace, url: str) -> Any:
     from mavplan.link import connect, load_signing_key
 
     key = load_signing_key(args.signing_key) if args.signing_key else None
-    return connect(url, baud=args.baud, target_system=args.target_system, signing_key=key,
-                   heartbeat_timeout_s=args.heartbeat_timeout_s)
+    return connect(url, baud=args.baud, target_system=args.target_system, target_component=args.target_component,
+                   signing_key=key, heartbeat_timeout_s=args.heartbeat_timeout_s)
 
 
-def upload_from_args(args: argparse.Namespace, mission: Any) -> None:
-    """Upload ``mission`` to ``args.upload`` (or ``args.url``), verify it, set parameters if asked."""
-    from dataclasses import replace
+def _mission_params(args: argparse.Namespace, mission: Any, file: str | None) -> tuple[Any, str]:
+    """The parameters the mission assumes and where they come from: ``--set-params FILE``, the mission's
+    own (``mavplan plan`` derives them), or the ``.parm`` beside FILE (same stem); checked here, before
+    any link is opened."""
+    from mavplan.io.parm import read_params
+    from mavplan.link.params import check_params
 
-    from mavplan.link import upload_mission
+    if getattr(args, "set_params", None):
+        params, source = read_params(args.set_params), args.set_params
+    elif mission.params:
+        params, source = tuple(mission.params), "the mission's parameters"
+    elif file is not None and Path(file).with_suffix(".parm").is_file():
+        sibling = Path(file).with_suffix(".parm")
+        params, source = read_params(sibling), str(sibling)
+        _say(args)(f"using {sibling}, the .parm beside {file}, as the settings the mission assumes")
+    else:
+        return mission, ""
+    check_params(params, source)
+    return replace(mission, params=params), source
+
+
+def open_upload_link(args: argparse.Namespace) -> Any:
+    """Check the link options and wait for the vehicle (heartbeat, signed session): what ``plan --upload``
+    does before solving, so a wrong connection fails in seconds, not after the solve."""
+    from mavplan.link.transport import parse_url
 
     url = getattr(args, "upload", None) or args.url
+    parse_url(url, args.baud)
     _check_link_args(args)
-    timeouts = _timeouts(args)
-    say = _say(args)
-    send_params = args.set_params is not None
-    if send_params and args.set_params:
-        from mavplan.io.parm import read_params
+    _timeouts(args)
+    return _connect(args, url)
 
-        mission = replace(mission, params=read_params(args.set_params))
-    if send_params and not mission.params:
-        raise InputError("--set-params: this mission carries no ArduPilot parameters; pass --set-params FILE.parm")
-    link = _connect(args, url)
+
+def _compare_params(args: argparse.Namespace, link: Any, params: Any, source: str, from_file: bool) -> None:
+    """One warning line when the vehicle's current values differ from the parameters the mission assumes."""
+    from mavplan.link.params import differences, read_onboard
+
+    say = _say(args)
+    if not link.is_ardupilot:
+        say(f"{source} not compared with the vehicle's: it is not ArduPilot")
+        return
+    diffs = differences(read_onboard(link, tuple(n for n, _ in params), _timeouts(args)), params)
+    if not diffs:
+        say(f"the vehicle already holds the {len(params)} values of {source}")
+        return
+    if args.set_params is not None:
+        then = "--set-params sets them after the upload"
+    else:
+        then = f"the mission assumes those settings: set them with --set-params{' ' + source if from_file else ''}"
+    print(f"mavplan: warning: {len(diffs)} of the vehicle's parameters differ from {source}: {', '.join(diffs)}; "
+          f"{then}", file=sys.stderr)
+
+
+def upload_from_args(args: argparse.Namespace, mission: Any, link: Any = None, file: str | None = None) -> None:
+    """Upload ``mission`` to ``args.upload`` (or ``args.url``), verify it, set parameters if asked.
+
+    ``link``: one already opened by ``open_upload_link`` (closed here); ``file``: the mission file, whose
+    sibling ``.parm`` is the settings the mission assumes when neither --set-params nor the mission has any.
+    """
+    from mavplan.link import upload_mission
+
+    try:
+        url = getattr(args, "upload", None) or args.url
+        _check_link_args(args)
+        timeouts = _timeouts(args)
+        say = _say(args)
+        send_params = args.set_params is not None
+        own = bool(mission.params)
+        mission, source = _mission_params(args, mission, file)
+        if send_params and not mission.params:
+            raise InputError("--set-params: this mission carries no ArduPilot parameters; pass --set-params FILE.parm")
+        if link is None:
+            link = _connect(args, url)
+    except BaseException:
+        if link is not None:
+            link.close()
+        raise
     bar = _progress(args)
     try:
         say(f"{url}: autopilot system {link.target_system} component {link.target_component}"
-            f"{' (ArduPilot)' if link.is_ardupilot else ''}")
+            f"{' (ArduPilot)' if link.is_ardupilot else ''}{', signed session proved' if link.session else ''}")
+        if mission.params:
+            _compare_params(args, link, mission.params, source, from_file=not own and not args.set_params)
         try:
             report = upload_mission(link, mission, timeouts, send_params=send_params, progress=bar,
                                     log=lambda m: (bar.end(), say(m)))
@@ -187,7 +261,7 @@ def run_upload(args: argparse.Namespace) -> int:
     mission = read_mission(args.file, args.autopilot)
     if not mission.items:
         raise InputError(f"{args.file}: the mission has no items (use `mavplan clear` to empty the vehicle)")
-    upload_from_args(args, mission)
+    upload_from_args(args, mission, file=args.file)
     return 0
 
 
