@@ -18,9 +18,8 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
 
-from mavplan.core.files import check_writable, write_atomic
+from mavplan.core.files import OutputSet, check_writable, write_atomic
 from mavplan.core.scenario import Scenario
 from mavplan.core.trajectory import Trajectory, plan_to_json
 from mavplan.errors import InputError
@@ -179,15 +178,15 @@ def run(args: argparse.Namespace) -> int:
     saved = load_saved_plan(args.plan_json)
     base = saved.options or _DEFAULTS  # a plan.json without options: the command line's (explicit) options
     check_mission_outputs(args, base)
-    if args.json:
-        if Path(args.json).resolve() in {Path(getattr(args, n)).resolve() for n in OUTPUTS if getattr(args, n)}:
-            raise InputError("two outputs name the same file: --json and a mission output")
-        check_writable(args.json, args.force)
+    outs = OutputSet(force=args.force)
+    for path in [getattr(args, n) for n in OUTPUTS if getattr(args, n)] + ([args.json] if args.json else []):
+        outs.claim(path)  # also refuses --json naming a mission output
     scenario, traj = saved.scenario, saved.trajectory
-    mission = mission_from_args(args, scenario, traj, base)
-    texts: dict[str, Any] = render_mission_outputs(args, mission, scenario, traj)
-    if args.json:
-        texts[args.json] = plan_json_text(args, scenario, traj, base)
-    for path, text in texts.items():  # everything is rendered before the first file is written
-        write_atomic(path, text, force=args.force)
+    with outs:  # everything is rendered before the first file is written, and written together
+        for path, text in render_mission_outputs(args, mission_from_args(args, scenario, traj, base),
+                                                 scenario, traj).items():
+            outs.add(path, text)
+        if args.json:
+            outs.add(args.json, plan_json_text(args, scenario, traj, base))
+        outs.commit()
     return 0

@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
         if args.json:
             outs.add(args.json, export.plan_json_text(args, scenario, traj))  # carries the mission options
         if args.plot:
-            outs.add(args.plot, plot_plan(scenario, traj, args.plot))
+            outs.add(args.plot, plot_plan(scenario, traj, args.plot, mission=mission))  # with its waypoints
         written = outs.commit()
     if written and not args.quiet:
         print("mavplan: wrote " + ", ".join(map(str, written)), file=sys.stderr)

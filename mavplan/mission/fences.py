@@ -75,8 +75,8 @@ def fence_items(scenario: Scenario, flown_m: np.ndarray,
     """
     polygons = []
     left_out = []
-    m = scenario.planner.safety_margin_m
     for i, box in enumerate(scenario.obstacles):
+        m = scenario.margin_of(i)
         tall = Box((box.min_m[0] - m, box.min_m[1] - m, -1e9), (box.max_m[0] + m, box.max_m[1] + m, 1e9))
         crossed = any(segment_intersects_box(a, b, tall) for a, b in zip(flown_m[:-1], flown_m[1:]))
         if not crossed and loiter_center_m is not None and loiter_radius_m is not None:

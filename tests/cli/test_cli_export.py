@@ -155,6 +155,7 @@ def test_export_json_carries_the_options_and_validate_flies_that_mission(tmp_pat
     assert _run(capsys, "export", land_json, "--waypoints", again, "--quiet")[0] == 0
     assert read_mission(again).items == exported.items
 
+    import mavplan.cli.validate
     import mavplan.flight.fly
 
     flown = []
@@ -163,7 +164,8 @@ def test_export_json_carries_the_options_and_validate_flies_that_mission(tmp_pat
         flown.append(mission)
         raise KeyboardInterrupt  # stop before the flight: what matters is the mission handed to it
 
-    monkeypatch.setattr(mavplan.flight.fly, "fly_mission", fly_mission)
+    for module in (mavplan.flight.fly, mavplan.cli.validate):  # wherever validate takes it from
+        monkeypatch.setattr(module, "fly_mission", fly_mission, raising=False)
     main(["validate", str(land_json)])  # (the CLI reports the interruption)
     capsys.readouterr()
     assert flown[0].items == exported.items

@@ -46,3 +46,30 @@ def test_level_flight_plots_without_warnings():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert plot_plan(scenario, traj, "x.png", dpi=40)[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.slow
+def test_top_and_side_views_legend_names_and_exported_waypoints_are_drawn():
+    from mavplan.mission.build import MissionOptions, build_mission
+    from synthetic_mission import swerve
+
+    scenario, traj = swerve()
+    mission = build_mission(scenario, traj, MissionOptions(spacing_s=2.0))
+    n_wps = sum(it.command == 16 for it in mission.items[1:])  # NAV_WAYPOINTs after the home row
+    svg = plot_plan(scenario, traj, "x.svg", mission=mission).decode("utf-8")  # (SVG keeps each text as a comment)
+    for text in ("top view", "side view", "obstacle (real box)", "grown by the safety margin (2 m)",
+                 f"exported waypoints ({n_wps})", "loiter circle", "±v_max = 36 m/s", "±a_max,z",
+                 "floor z = 0 m", *(box.name for box in scenario.obstacles)):
+        assert text in svg, text
+    plain = plot_plan(scenario, traj, "x.svg").decode("utf-8")
+    assert "exported waypoints" not in plain and "top view" in plain  # without a mission: no waypoints
+
+
+def test_ceiling_is_drawn_and_named_in_the_legend():
+    import dataclasses
+
+    from synthetic_mission import swerve
+
+    scenario, traj = swerve()
+    capped = dataclasses.replace(scenario, planner=dataclasses.replace(scenario.planner, ceiling_z_m=45.0))
+    assert "ceiling z = 45 m" in plot_plan(capped, traj, "x.svg").decode("utf-8")
