@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import shapely
 
 from mavplan.core.geometry import points_signed_distance, segment_intersects_box
 from mavplan.core.scenario import Scenario
@@ -36,6 +37,8 @@ from mavplan.mission.items import Mission
 
 ACC_TOLERANCE = 1.25
 ACC_PERCENTILE = 99.0
+GOAL_COAST_S = 0.5
+"""How far past the goal's acceptance the goal miss looks (straight on: ArduPlane's bank takes ~0.5 s to build)."""
 ENVELOPE_KEYS = ("airspeed_min_m_s", "airspeed_max_m_s", "climb_rate_max_m_s", "sink_rate_max_m_s", "bank_max_deg")
 """The optional ``[vehicle]`` envelope keys the verdict judges (read with ``getattr``: absent → None)."""
 
@@ -46,8 +49,8 @@ class ObstacleClearance:
 
     ``min_clearance_m``: signed (negative: depth inside the box).  ``margin_used``: the share of the
     safety margin d eaten into, ``(d - clearance) / d`` clipped below at 0 (1 = touching the box,
-    above 1 = inside).  ``t_s``: when the closest approach happened (for a box entered: when it was entered).
-    ``entry_pos_m``: (3,) where the track first entered the box, or None.
+    above 1 = inside).  ``t_s``: when the closest approach (the deepest point) happened.  ``entry_pos_m`` (3,) and
+    ``entry_t_s``: where and when the track first entered the box, or None.
     """
 
     name: str
@@ -55,6 +58,7 @@ class ObstacleClearance:
     margin_used: float
     t_s: float
     entry_pos_m: tuple[float, float, float] | None = None
+    entry_t_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -139,7 +143,7 @@ class ValidationReport:
             "safety_margin_m": self.safety_margin_m,
             "max_margin_used": num(self.max_margin_used),
             "obstacles": [{"name": o.name, "min_clearance_m": num(o.min_clearance_m),
-                           "margin_used": num(o.margin_used), "t_s": o.t_s,
+                           "margin_used": num(o.margin_used), "t_s": o.t_s, "entry_t_s": o.entry_t_s,
                            "entry_pos_m": list(o.entry_pos_m) if o.entry_pos_m else None} for o in self.obstacles],
             "min_height_m": num(self.min_height_m),
             "goal_miss_m": num(self.goal_miss_m),
@@ -195,50 +199,65 @@ def path_accelerations(t_s: np.ndarray, vel_m_s: np.ndarray, window_s: float) ->
     return (v[hi] - v[lo]) / span[:, None]
 
 
-def _crossing_between_samples(pos: np.ndarray, sd: np.ndarray, box: Any) -> int | None:
-    """Index i of the first straight piece pos[i]→pos[i+1] (pos (M, 3)) that passes through ``box`` although
+def _crossing_between_samples(pos: np.ndarray, sd: np.ndarray, crosses: Any) -> int | None:
+    """Index i of the first straight piece pos[i]→pos[i+1] (pos (M, 3)) that passes through a shape although
     neither sample is inside it (a box thinner than the distance flown in one sample step), else None.
     ``sd`` (M,): the samples' signed distances to the box; only pieces longer than their ends' distance
-    can reach it, so only those are tested exactly."""
+    can reach it, so only those are tested exactly (``crosses(a, b)``: the shape's exact segment test)."""
     if len(pos) < 2:
         return None
     step = np.linalg.norm(np.diff(pos, axis=0), axis=1)
     near = np.flatnonzero((sd[:-1] < step) & (sd[1:] < step))
     for i in near:
-        if segment_intersects_box(pos[i], pos[i + 1], box):
+        if crosses(pos[i], pos[i + 1]):
             return int(i)
     return None
 
 
+def _solid_signed_distance(pos: np.ndarray, solid: Any) -> np.ndarray:
+    """Signed distance (M,) of points (M, 3) to a vertical prism or cylinder (negative inside: the depth)."""
+    z_in = np.minimum(pos[:, 2] - solid.z_min_m, solid.z_max_m - pos[:, 2])          # > 0 inside the height band
+    if hasattr(solid, "radius_m"):
+        h_in = solid.radius_m - np.hypot(pos[:, 0] - solid.center_m[0], pos[:, 1] - solid.center_m[1])
+    else:
+        foot = shapely.Polygon(solid.outline_m, [list(h) for h in solid.holes_m])
+        pts = shapely.points(pos[:, 0], pos[:, 1])
+        h_in = shapely.distance(pts, foot.boundary) * np.where(shapely.contains_xy(foot, pos[:, 0], pos[:, 1]), 1, -1)
+    inside = (z_in > 0) & (h_in > 0)
+    outside = np.hypot(np.maximum(-h_in, 0.0), np.maximum(-z_in, 0.0))
+    return np.where(inside, -np.minimum(z_in, h_in), outside)
+
+
 def _clearances(scenario: Scenario, pos: np.ndarray, t: np.ndarray, failures: list[str]
                 ) -> tuple[list[ObstacleClearance], np.ndarray]:
-    """Per real box: the closest approach (and where the track entered it); the clearance series (M,).
+    """Per real box and solid: the closest approach (and where the track entered it); the clearance series (M,).
     The margin used is against the box's own safety margin (``Scenario.margin_of``)."""
     obstacles = []
     clearance = np.full(len(t), np.inf)
-    for i, box in enumerate(scenario.obstacles):
-        sd = points_signed_distance(pos, box)
+    shapes = [(box, box.name or f"obstacles[{i}]", scenario.margin_of(i), points_signed_distance(pos, box),
+               lambda a, b, box=box: segment_intersects_box(a, b, box)) for i, box in enumerate(scenario.obstacles)]
+    shapes += [(s, s.name or f"solids[{i}]", scenario.planner.safety_margin_m, _solid_signed_distance(pos, s),
+                s.segment_intersects) for i, s in enumerate(scenario.solids)]
+    for _, name, d, sd, crosses in shapes:
         clearance = np.minimum(clearance, sd)
         j = int(np.argmin(sd))
         c = float(sd[j])
-        name = box.name or f"obstacles[{i}]"
-        entry = None
-        cross = _crossing_between_samples(pos, sd, box) if c >= 0 else None
+        entry, entry_t = None, None
+        cross = _crossing_between_samples(pos, sd, crosses) if c >= 0 else None
         if c < 0:
             first = int(np.flatnonzero(sd < 0)[0])
-            entry = tuple(float(v) for v in pos[first])
+            entry, entry_t = tuple(float(v) for v in pos[first]), float(t[first])
             failures.append(f"the flown track enters {name} ({-c:.2f} m deep at t = {t[j]:.2f} s; entered at "
                             f"t = {t[first]:.2f} s)")
         elif cross is not None:
             c, j = 0.0, cross   # through the box between two samples: no sample inside to measure a depth
             clearance[j] = min(clearance[j], 0.0)
-            entry = tuple(float(v) for v in 0.5 * (pos[j] + pos[j + 1]))
+            entry, entry_t = tuple(float(v) for v in 0.5 * (pos[j] + pos[j + 1])), float(t[j])
             failures.append(f"the flown track crosses {name} between the samples at t = {t[j]:.2f} and "
                             f"{t[j + 1]:.2f} s (the box is thinner than the "
                             f"{np.linalg.norm(pos[j + 1] - pos[j]):.2f} m flown between them)")
-        d = scenario.margin_of(i)
         used = max(0.0, (d - c) / d) if d > 0 else (math.inf if c <= 0 else 0.0)
-        obstacles.append(ObstacleClearance(name, c, used, float(t[j]), entry))  # type: ignore[arg-type]
+        obstacles.append(ObstacleClearance(name, c, used, float(t[j]), entry, entry_t))  # type: ignore[arg-type]
     return obstacles, clearance
 
 
@@ -271,6 +290,17 @@ def _envelope_checks(limits: dict[str, float], log: FlightLog, acc: np.ndarray, 
     return checks
 
 
+def _goal_miss(pos: np.ndarray, vel: np.ndarray, goal: np.ndarray, reached: bool) -> float:
+    """Closest approach (m) of the track (M, 3) to the goal.  When the goal's waypoint was reached the log ends at
+    ArduPlane's acceptance (param2 or the turn distance, a few metres short): the track is then coasted straight
+    on from its last sample for up to ``GOAL_COAST_S``, less time than the aircraft needs to bank away."""
+    miss = float(np.min(np.linalg.norm(pos - goal, axis=1))) if len(pos) else math.inf
+    if reached and len(pos):
+        ahead = np.clip(np.dot(goal - pos[-1], vel[-1]) / max(float(np.dot(vel[-1], vel[-1])), 1e-9), 0.0, GOAL_COAST_S)
+        miss = min(miss, float(np.linalg.norm(pos[-1] + ahead * vel[-1] - goal)))
+    return miss
+
+
 def validate_flight(scenario: Scenario, log: FlightLog, *, acc_tolerance: float = ACC_TOLERANCE,
                     acc_window_s: float | None = None, stall_speed_m_s: float | None = None,
                     acc_warn_only: bool = False) -> ValidationReport:
@@ -298,7 +328,8 @@ def validate_flight(scenario: Scenario, log: FlightLog, *, acc_tolerance: float 
     if floor is not None and floor > 0.0 and min_h < floor:
         failures.append(f"the flown track goes below the floor {floor:g} m ({min_h:.2f} m at t = {t[k]:.2f} s)")
 
-    goal_miss = float(np.min(np.linalg.norm(pos - np.asarray(scenario.goal_pos_m, float), axis=1)))
+    goal_miss = _goal_miss(pos, np.asarray(log.vel_m_s, float), np.asarray(scenario.goal_pos_m, float),
+                           log.end_reason == "goal")
     if log.end_reason != "goal":
         failures.append(f"the flight did not reach the goal's waypoint ({log.end_reason} after "
                         f"{log.sim_time_s:.1f} s; closest approach {goal_miss:.1f} m)")

@@ -138,3 +138,71 @@ def test_track_beside_a_thin_box_still_passes():
     r = validate_flight(scenario(boxes=(wall,)), log_of(pos))
     assert r.passed, r.failures
     assert r.min_clearance_m == pytest.approx(5.0, abs=0.01)
+
+
+def scenario_with(extra_vehicle=None, solids=()):
+    d = scenario(boxes=()).to_dict()
+    d["vehicle"].update(extra_vehicle or {})
+    d["obstacles"] = list(solids)
+    return scenario_from_dict(d)
+
+
+def test_track_into_a_cylinder_or_polygon_fails_and_beside_it_passes():
+    tower = {"name": "mast", "center_m": [50.0, 0.0], "radius_m": 5.0, "z_max_m": 30.0}
+    hall = {"name": "hall", "polygon_m": [[40.0, -5.0], [60.0, -5.0], [50.0, 5.0]], "z_max_m": 30.0}
+    for solid, depth in ((tower, 5.0), (hall, None)):
+        sc = scenario_with(solids=[solid])
+        r = validate_flight(sc, log_of(line((0, 0, 20), (100, 0, 20))))
+        assert not r.passed and any(f"enters {solid['name']}" in f for f in r.failures), r.failures
+        o = r.obstacles[0]
+        assert o.entry_pos_m is not None and o.entry_t_s is not None and o.entry_pos_m[0] < 50.0
+        if depth is not None:
+            assert o.min_clearance_m == pytest.approx(-depth, abs=0.06)  # samples 0.1 m apart
+        beside = validate_flight(sc, log_of(line((0, 9, 20), (100, 9, 20))), acc_warn_only=True)
+        assert not any("enters" in f for f in beside.failures)
+        assert beside.obstacles[0].min_clearance_m > 3.0
+
+
+def test_the_scenario_envelope_is_judged_in_calm_air_only():
+    env = {"airspeed_min_m_s": 12.0, "airspeed_max_m_s": 22.0, "climb_rate_max_m_s": 2.0,
+           "sink_rate_max_m_s": 2.0, "bank_max_deg": 30.0}
+    t = np.arange(0, 10, 0.01)
+    climb = np.column_stack([17 * t, np.zeros_like(t), 20 + 3.0 * t])      # 3 m/s up: above 1.25 x 2
+    sc = scenario_with(env)
+    sc = scenario_from_dict({**sc.to_dict(), "goal": {"pos_m": [170.0, 0.0, 50.0]}})
+    r = validate_flight(sc, log_of(climb, t))
+    assert not r.passed
+    assert any("leaves the envelope: climb_rate_max_m_s p99 3.00" in f for f in r.failures), r.failures
+    checks = {c.name: c for c in r.envelope}
+    assert checks["airspeed_min_m_s"].passed and checks["airspeed_max_m_s"].passed
+    assert checks["airspeed_min_m_s"].measured == pytest.approx(17.0)
+    assert not r.to_dict()["envelope"]["climb_rate_max_m_s"]["passed"]
+    slow = np.column_stack([8 * t, np.zeros_like(t), np.full_like(t, 20.0)])   # 8 m/s: below 12 / 1.25
+    sc2 = scenario_from_dict({**sc.to_dict(), "goal": {"pos_m": [80.0, 0.0, 20.0]}})
+    assert any("airspeed_min_m_s p1 8.00" in f for f in validate_flight(sc2, log_of(slow, t)).failures)
+    rough = validate_flight(sc, log_of(climb, t, turbulence="light"))
+    assert rough.passed and rough.envelope == ()
+
+
+def test_report_arrays_are_read_only_and_fly_and_judge_pickles():
+    import pickle
+
+    from mavplan.validate import fly_and_judge
+
+    r = validate_flight(scenario(goal=(100.0, 0.0, 31.0)), log_of(line((0, 0, 31), (100, 0, 31))))
+    for arr in (r.t_s, r.clearance_m, r.acc_m_s2):
+        with pytest.raises(ValueError):
+            arr[0] = 1.0
+    assert pickle.loads(pickle.dumps(fly_and_judge)) is fly_and_judge
+    assert pickle.loads(pickle.dumps(r)).min_clearance_m == r.min_clearance_m
+
+
+def test_goal_miss_coasts_past_the_waypoint_acceptance_but_not_further():
+    track = line((0, 0, 20), (97, 0, 20))            # the log ends 3 m short, where ArduPlane accepted the goal
+    r = validate_flight(scenario(boxes=()), log_of(track))
+    assert r.goal_miss_m == pytest.approx(0.0, abs=0.05) and r.passed, r.failures
+    short = validate_flight(scenario(boxes=()), log_of(line((0, 0, 20), (80, 0, 20))))  # 20 m short
+    assert short.goal_miss_m == pytest.approx(20.0 - 0.5 * 80.0 / 9.99, abs=0.05)   # 8 m/s for 0.5 s
+    assert not short.passed
+    timeout = validate_flight(scenario(boxes=()), log_of(track, end="timeout"))
+    assert timeout.goal_miss_m == pytest.approx(3.0, abs=0.01)  # no coasting when the goal was not reached

@@ -10,7 +10,6 @@ import math
 from typing import Literal, get_args
 
 import numpy as np
-from scipy import signal
 
 FT = 0.3048
 Turbulence = Literal["none", "light", "moderate", "severe"]
@@ -31,6 +30,9 @@ def dryden_gusts(turbulence: Turbulence, seed: int, airspeed_m_s: float, height_
     w20 = TURBULENCE_W20_M_S[turbulence]
     if w20 == 0.0:
         return np.zeros((n, 3))
+    # scipy.signal deferred on purpose: it takes ~0.6 s to import and calm flights never need it
+    from scipy import signal
+
     rng = np.random.default_rng(seed)
     h_ft = max(height_m / FT, 10.0)
     s = 0.177 + 0.000823 * h_ft

@@ -50,14 +50,18 @@ def _plan_file(tmp_path, paper_plan_of, n):
 
 
 @pytest.mark.parametrize("n", [1, 2])
-def test_paper_missions_fly_clear_of_the_boxes(tmp_path, paper_plan_of, n, capsys):
+def test_paper_missions_fly_clear_of_the_boxes_but_fail_the_point_mass_limits(tmp_path, paper_plan_of, n, capsys):
+    """Issue Flyable §4, on purpose: the paper's point-mass optima fly clear of every box, but ArduPlane flies
+    them with calm-air path accelerations beyond 1.25 x a_max (and paper-1 ends high), so the verdict is FAIL."""
     plan = _plan_file(tmp_path, paper_plan_of, n)
     report, track, plot = tmp_path / "r.json", tmp_path / "t.csv", tmp_path / "f.png"
     rc = main(["validate", str(plan), "--report", str(report), "--track", str(track), "--plot", str(plot)])
-    err = capsys.readouterr().err
+    out, err = capsys.readouterr()
     d = json.loads(report.read_text())
-    assert rc == 0, err
-    assert d["passed"] is True and d["end_reason"] == "goal"
+    assert rc == 8, err
+    assert d["passed"] is False and d["end_reason"] == "goal" and d["acc_judged"] is True
+    assert any("acceleration" in f for f in d["failures"])
+    assert all("acceleration" in f or "misses the goal" in f for f in d["failures"]), d["failures"]
     assert d["min_clearance_m"] > 0.0
     assert len(d["max_abs_acc_m_s2"]) == 3 and d["goal_miss_m"] < 25.0
     lines = track.read_text().splitlines()
@@ -66,7 +70,8 @@ def test_paper_missions_fly_clear_of_the_boxes(tmp_path, paper_plan_of, n, capsy
     assert np.allclose(rows[0, 1:], paper_plan_of(n)[0].start_pos_m, atol=0.01)
     assert np.median(np.diff(rows[:, 0])) <= 1 / 50
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "min clearance" in err
+    assert "min clearance" in out and "FAIL" in out               # the verdict on stdout ...
+    assert err.count("\n") == 1 and "exit" not in out            # ... the one-line error on stderr
 
 
 def test_paper_scenario_3_is_outside_the_envelope(tmp_path, paper_plan_of, capsys):
@@ -95,9 +100,9 @@ def test_mission_flown_straight_into_a_box_is_caught(tmp_path, capsys):
     assert d["passed"] is False and d["min_clearance_m"] < -5.0
 
 
-def _parm(tmp_path):
-    p = tmp_path / "m.parm"
-    p.write_text("NAVL1_PERIOD 8\nWP_RADIUS 10\nAIRSPEED_CRUISE 17\n")
+def _parm(tmp_path, wp_radius_m=10):
+    p = tmp_path / f"m{wp_radius_m}.parm"
+    p.write_text(f"NAVL1_PERIOD 8\nWP_RADIUS {wp_radius_m}\nAIRSPEED_CRUISE 17\n")
     return p
 
 
@@ -105,14 +110,17 @@ def test_wind_moves_the_track(tmp_path, capsys):
     scen = tmp_path / "clear.toml"
     scen.write_text(SCENARIO_WITH_BOX.split("[[obstacles]]")[0])
     sc = flight_scenario(goal=(300.0, 200.0, 40.0))
-    scen.write_text(scen.read_text().replace("pos_m = [0.0, 400.0, 40.0]", "pos_m = [300.0, 200.0, 40.0]"))
+    scen.write_text(scen.read_text().replace("pos_m = [0.0, 400.0, 40.0]", "pos_m = [300.0, 200.0, 40.0]")
+                    .replace("safety_margin_m = 2.0", "safety_margin_m = 6.0"))   # L1 settles ~4 m off the goal
     wp = tmp_path / "turn.waypoints"
     wp.write_text(write_waypoints(straight_mission(sc, [(0, 0, 40), (0, 200, 40), (300, 200, 40)])))
     tracks = []
     for k, wind in enumerate(("0", "6")):
         out = tmp_path / f"t{k}.csv"
-        assert main(["validate", str(wp), "--scenario", str(scen), "--params", str(_parm(tmp_path)),
-                     "--wind", wind, "--wind-dir-deg", "270", "--track", str(out), "--quiet"]) == 0
+        # the 90° turn at 17 m/s banks beyond 1.25 x a_max: warned, not failed (--acc-warn-only); WP_RADIUS 1
+        # makes the flight end at the goal, within its (6 m) margin
+        assert main(["validate", str(wp), "--scenario", str(scen), "--params", str(_parm(tmp_path, 1)),
+                     "--wind", wind, "--wind-dir-deg", "270", "--track", str(out), "--quiet", "--acc-warn-only"]) == 0
         tracks.append(np.loadtxt(out, delimiter=",", skiprows=1))
     assert capsys.readouterr().err == ""
     calm, windy = tracks
@@ -142,10 +150,11 @@ def test_scenario_file_is_planned_then_flown(tmp_path, capsys):
 
     report = tmp_path / "r.json"
     rc = main(["validate", str(MISSIONS / "paper-2.toml"), "--report", str(report), "--quiet"])
-    assert rc == 0, capsys.readouterr().err
+    out, err = capsys.readouterr()
+    assert rc == 8 and out == "" and err.count("\n") == 1, err   # fails on accelerations (Flyable §4, on purpose)
     d = json.loads(report.read_text())
-    assert d["passed"] and d["params"]["TECS_HDEM_TCONST"] < 3.0  # the mission's own parameters were flown
-    assert capsys.readouterr().err == ""
+    assert d["min_clearance_m"] > 0 and d["params"]["TECS_HDEM_TCONST"] < 3.0  # the mission's own parameters flown
+    assert d["params_source"] == "the mission's own"
 
 
 def test_bad_parameter_and_wind_messages_name_the_file_and_option(tmp_path, capsys):
@@ -161,3 +170,43 @@ def test_bad_parameter_and_wind_messages_name_the_file_and_option(tmp_path, caps
     assert "--wind-dir-deg" in capsys.readouterr().err
     assert main(["validate", str(wp), "--scenario", str(scen), "--wind", "31"]) == 2
     assert "--wind" in capsys.readouterr().err
+
+
+def test_the_parm_beside_a_mission_file_is_flown_and_said(tmp_path, capsys):
+    """Issue Field §3: `validate X.waypoints` flies X.parm when there is one, and says which parameters it assumed."""
+    scen = tmp_path / "clear.toml"
+    scen.write_text(SCENARIO_WITH_BOX.split("[[obstacles]]")[0])
+    wp = tmp_path / "line.waypoints"
+    wp.write_text(write_waypoints(straight_mission(flight_scenario(), [(0, 0, 40), (0, 200, 40), (0, 400, 40)])))
+    report = tmp_path / "r.json"
+    rc = main(["validate", str(wp), "--scenario", str(scen), "--report", str(report)])
+    out, err = capsys.readouterr()
+    assert "no line.parm beside line.waypoints" in err and "ArduPlane's default parameters" in err
+    assert json.loads(report.read_text())["params_source"] == "ArduPlane's defaults"
+    assert json.loads(report.read_text())["params"]["WP_RADIUS"] == 50.0
+    (tmp_path / "line.parm").write_text("WP_RADIUS 1\nNAVL1_PERIOD 8\nAIRSPEED_CRUISE 17\n")
+    rc = main(["validate", str(wp), "--scenario", str(scen), "--report", str(report), "--force"])
+    out, err = capsys.readouterr()
+    assert f"flying with {tmp_path / 'line.parm'}" in err
+    d = json.loads(report.read_text())
+    assert d["params_source"] == str(tmp_path / "line.parm") and d["params"]["WP_RADIUS"] == 1.0
+    assert rc == 0, out + err                       # a straight line flown to its goal passes ...
+    assert "PASS" in out and d["goal_miss_m"] < 2.0 and d["acc_judged"] is True
+
+
+def test_a_flight_into_a_box_is_marked_and_fails_under_turbulence_too(tmp_path, capsys):
+    scen = tmp_path / "box.toml"
+    scen.write_text(SCENARIO_WITH_BOX)
+    wp = tmp_path / "into.waypoints"
+    wp.write_text(write_waypoints(straight_mission(flight_scenario(), [(0, 0, 40), (0, 200, 40), (0, 400, 40)])))
+    report, plot = tmp_path / "r.json", tmp_path / "f.svg"
+    rc = main(["validate", str(wp), "--scenario", str(scen), "--params", str(_parm(tmp_path)), "--report",
+               str(report), "--plot", str(plot), "--turbulence", "light", "--seed", "3", "--wind", "2"])
+    out, err = capsys.readouterr()
+    assert rc == 8 and "enters tower" in out
+    d = json.loads(report.read_text())
+    assert d["acc_judged"] is False and d["turbulence"] == "light" and d["seed"] == 3
+    tower = d["obstacles"][0]
+    assert tower["entry_pos_m"][1] == pytest.approx(190.0, abs=1.0) and tower["entry_t_s"] > 0
+    svg = plot.read_text()
+    assert "turbulence light" in svg and "seed 3" in svg and svg.count("enters tower") == 2   # both views

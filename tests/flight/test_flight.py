@@ -113,6 +113,7 @@ def test_start_outside_the_envelope_is_an_envelope_error():
         fly_mission(sc, mission(sc, [(0, 0, 40), (0, 200, 40)]))
 
 
+@pytest.mark.slow
 def test_turbulence_is_seeded():
     sc = scenario()
     m = mission(sc, [(0, 0, 40), (0, 200, 40), (0, 400, 40)], params=TUNED)
@@ -152,3 +153,57 @@ def test_bad_options_are_input_errors():
         fly_mission(sc, m, turbulence="hurricane")
     with pytest.raises(InputError, match="wind"):
         fly_mission(sc, m, wind_m_s=-1.0)
+
+
+def test_ardupilot_4_6_names_and_the_old_aliases_read_the_same():
+    new = params_from([("PTCH_LIM_MAX_DEG", 25), ("PTCH_LIM_MIN_DEG", -20), ("ROLL_LIMIT_DEG", 35),
+                       ("AIRSPEED_MIN", 12), ("AIRSPEED_MAX", 22), ("TECS_VERT_ACC", 4)])
+    old = params_from([("LIM_PITCH_MAX", 2500), ("LIM_PITCH_MIN", -2000), ("LIM_ROLL_CD", 3500),
+                       ("ARSPD_FBW_MIN", 12), ("ARSPD_FBW_MAX", 22), ("TECS_VERT_ACC", 4)])
+    assert new == old and new.tecs_vert_acc_m_s2 == 4.0 and new.pitch_max_deg == 25.0
+    assert {"PTCH_LIM_MAX_DEG", "TECS_VERT_ACC", "STALL_PREVENTION"} <= set(new.to_dict())
+    assert "LIM_PITCH_MAX" not in new.to_dict()
+    with pytest.raises(InputError, match="AIRSPEED_MAX .* below AIRSPEED_MIN"):
+        params_from([("AIRSPEED_MIN", 20), ("AIRSPEED_MAX", 15)])
+
+
+def test_stall_prevention_caps_the_bank_by_the_airspeed_over_airspeed_min():
+    """Plane::update_load_factor: the bank stays within acos((AIRSPEED_MIN / V)²) (at least 25°) although
+    ROLL_LIMIT_DEG is 60; TECS raises the speed demand by √load factor, so the aircraft speeds up to turn."""
+    sc = scenario(goal=(150.0, 150.0, 40.0))
+    pts = [(0, 0, 40), (0, 150, 40), (150, 150, 40)]
+    base = TUNED + (("ROLL_LIMIT_DEG", 60.0), ("AIRSPEED_MIN", 16.0), ("AIRSPEED_MAX", 22.0))
+    capped = fly_mission(sc, mission(sc, pts, params=base))
+    free = fly_mission(sc, mission(sc, pts, params=base + (("STALL_PREVENTION", 0),)))
+
+    def beyond_cap_deg(log):
+        cap = np.degrees(np.arccos(np.clip((16.0 / log.airspeed_m_s) ** 2, 0.0, 1.0)))
+        return float(np.max(np.degrees(np.abs(log.roll_rad)) - np.maximum(cap, 25.0)))
+
+    assert beyond_cap_deg(capped) < 3.0          # the demand's limit; the roll loop overshoots it a little
+    assert beyond_cap_deg(free) > 8.0
+    assert np.max(capped.airspeed_m_s) > 18.5    # it sped up for the turn
+
+
+@pytest.mark.slow
+def test_tecs_climb_rate_airspeed_and_pitch_rate_limits_are_honoured():
+    sc = scenario(goal=(0.0, 600.0, 80.0))
+    pts = [(0, 0, 40), (0, 100, 80), (0, 600, 80)]                  # a 40 m step: TECS climbs at its limit
+    slow = fly_mission(sc, mission(sc, pts, params=TUNED + (("TECS_CLMB_MAX", 2.0),)))
+    fast = fly_mission(sc, mission(sc, pts, params=TUNED + (("TECS_CLMB_MAX", 5.0),)))
+    assert np.max(slow.vel_m_s[:, 2]) < 2.0 * 1.25 < np.max(fast.vel_m_s[:, 2])
+    # DO_CHANGE_SPEED 25 m/s, but AIRSPEED_MAX 19: the demand is held to 19
+    held = fly_mission(sc, mission(sc, [(0, 0, 40), (0, 300, 40), (0, 600, 40)], speed_m_s=25.0,
+                                   params=TUNED + (("AIRSPEED_MAX", 19.0),)))
+    assert np.max(held.airspeed_m_s) < 19.5 and np.max(held.airspeed_m_s) > 18.0
+    # TECS_VERT_ACC limits the pitch demand's rate (VERT_ACC / TAS): the pitch moves slower
+    gentle = fly_mission(sc, mission(sc, pts, params=TUNED + (("TECS_VERT_ACC", 1.0),)))
+    rate = lambda log: np.max(np.abs(np.diff(log.pitch_rad))) * 100.0  # noqa: E731
+    assert rate(gentle) < 0.7 * rate(fast)
+
+
+def test_the_flight_log_is_read_only():
+    sc = scenario()
+    log = fly_mission(sc, mission(sc, [(0, 0, 40), (0, 200, 40)], params=TUNED))
+    with pytest.raises(ValueError):
+        log.pos_m[0, 0] = 1.0
