@@ -4,6 +4,9 @@ traceback and no output file."""
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -151,3 +154,87 @@ def test_a_mission_that_cannot_be_built_leaves_no_plan_or_picture(tmp_path, caps
                                   "--plot", str(outs[1]), "--waypoints", str(outs[2]), "--plan", str(outs[3])])
     assert code == 0, err
     assert all(p.stat().st_size > 0 for p in outs)
+
+
+# ------------------------------------------------------------------------ outputs: together or not at all
+
+
+def test_plan_writes_into_a_new_folder_and_prints_its_result_on_stdout(tmp_path, capsys):
+    js, wp = tmp_path / "out" / "p3.json", tmp_path / "out" / "p3.waypoints"
+    code, out, err = run(capsys, ["plan", str(MISSIONS / "paper-3.toml"), "--json", str(js), "--waypoints", str(wp)])
+    assert code == 0, err
+    assert js.is_file() and wp.read_text().startswith("QGC WPL 110\n")
+    assert out.startswith("paper-3: optimal, objective") and out.count("\n") == 1  # the result: stdout
+    assert "incumbent" in err and "wrote" in err and "paper-3: optimal" not in err  # progress and notes: stderr
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["p3.json", "p3.waypoints"]
+
+
+def test_a_file_created_during_the_solve_stops_every_output(tmp_path, capsys, monkeypatch):
+    from mavplan.plan import solve
+
+    js, wp, pl = tmp_path / "p.json", tmp_path / "p.waypoints", tmp_path / "p.plan"
+    real_plan = solve.plan
+
+    def plan_then_someone_writes(*a, **k):
+        traj = real_plan(*a, **k)
+        pl.write_text("written by another process during the solve")
+        return traj
+
+    monkeypatch.setattr(solve, "plan", plan_then_someone_writes)
+    code, out, err = run(capsys, ["plan", str(MISSIONS / "paper-3.toml"), "--quiet", "--json", str(js),
+                                  "--waypoints", str(wp), "--plan", str(pl)])
+    assert code == 2 and "p.plan: already exists" in err and err.count("\n") == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.plan"]  # not p.json, not p.waypoints
+    assert pl.read_text().startswith("written by another process")
+
+
+_PLAN_UNDER_SIGNAL = """
+import os, sys, time
+real_fsync = os.fsync
+def slow_fsync(fd):  # each output takes a while to reach the disk: the signal comes while they are written
+    real_fsync(fd)
+    print("writing", flush=True)
+    time.sleep(0.5)
+os.fsync = slow_fsync
+from mavplan.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_a_signal_while_plan_writes_leaves_nothing(tmp_path, signum):
+    out = tmp_path / "out"
+    args = ["plan", str(MISSIONS / "paper-3.toml"), "--quiet"] + [
+        a for ext, opt in (("json", "--json"), ("waypoints", "--waypoints"), ("plan", "--plan"),
+                           ("geojson", "--geojson"), ("parm", "--params")) for a in (opt, str(out / f"o.{ext}"))]
+    proc = subprocess.Popen([sys.executable, "-c", _PLAN_UNDER_SIGNAL, *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    while line and line != "writing\n":  # the result line comes first, then the first output is written
+        line = proc.stdout.readline()
+    assert line == "writing\n", proc.communicate()[1]
+    proc.send_signal(signum)
+    _, err = proc.communicate(timeout=60)
+    if signum == signal.SIGINT:
+        assert proc.returncode == 130 and "interrupted" in err  # KeyboardInterrupt: the CLI's one line
+    else:
+        assert proc.returncode == -signal.SIGTERM
+    assert "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []  # no output, no temporary file, not even the folder
+
+
+@pytest.mark.slow
+@pytest.mark.link
+def test_a_failed_upload_keeps_the_files_it_was_planned_with(tmp_path, capsys):
+    from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig
+
+    js, wp = tmp_path / "p.json", tmp_path / "p.waypoints"
+    nacks = FakeVehicleConfig(request_interval_s=0.05, heartbeat_interval_s=0.2, nack_result=1, nack_at_seq=3)
+    with FakeVehicle.udp(nacks) as v:
+        code, out, err = run(capsys, ["plan", str(MISSIONS / "paper-3.toml"), "--quiet", "--json", str(js),
+                                      "--waypoints", str(wp), "--upload", v.url, "--timeout-s", "0.3",
+                                      "--heartbeat-timeout-s", "3"])
+    assert code in (6, 7) and "refused item 3" in err, err  # 7: the vehicle now holds a truncated mission
+    assert js.is_file() and wp.is_file()  # the plan stays: retry with `mavplan upload p.waypoints` (docs/files.md)
+    assert out.startswith("paper-3: optimal")
