@@ -54,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         image_format(args.plot)  # an unsupported picture format is refused before the solve
     export.check_mission_outputs(args)
+    link = upload.open_upload_link(args) if args.upload else None  # no vehicle: exit 6 now, not after the solve
     safe = None
     if args.validate:  # fly it before anything is written or uploaded; the scenario keeps the margins it needed
         safe = until_safe.from_args(args, scenario, lambda s, t: export.mission_from_args(args, s, t))
@@ -78,5 +79,5 @@ def run(args: argparse.Namespace) -> int:
     if written and not args.quiet:
         print("mavplan: wrote " + ", ".join(map(str, written)), file=sys.stderr)
     if args.upload:  # after the files: a failed upload keeps them, to retry with `mavplan upload` (docs/files.md)
-        upload.upload_from_args(args, mission)
+        upload.upload_from_args(args, mission, link=link)
     return 0
