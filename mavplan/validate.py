@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import shapely
 
+from mavplan.core.clearance import first_crossing, solid_signed_distance
 from mavplan.core.geometry import points_signed_distance, segment_intersects_box
 from mavplan.core.scenario import Scenario
 from mavplan.flight.fly import FlightLog, fly_mission
@@ -199,35 +199,6 @@ def path_accelerations(t_s: np.ndarray, vel_m_s: np.ndarray, window_s: float) ->
     return (v[hi] - v[lo]) / span[:, None]
 
 
-def _crossing_between_samples(pos: np.ndarray, sd: np.ndarray, crosses: Any) -> int | None:
-    """Index i of the first straight piece pos[i]→pos[i+1] (pos (M, 3)) that passes through a shape although
-    neither sample is inside it (a box thinner than the distance flown in one sample step), else None.
-    ``sd`` (M,): the samples' signed distances to the box; only pieces longer than their ends' distance
-    can reach it, so only those are tested exactly (``crosses(a, b)``: the shape's exact segment test)."""
-    if len(pos) < 2:
-        return None
-    step = np.linalg.norm(np.diff(pos, axis=0), axis=1)
-    near = np.flatnonzero((sd[:-1] < step) & (sd[1:] < step))
-    for i in near:
-        if crosses(pos[i], pos[i + 1]):
-            return int(i)
-    return None
-
-
-def _solid_signed_distance(pos: np.ndarray, solid: Any) -> np.ndarray:
-    """Signed distance (M,) of points (M, 3) to a vertical prism or cylinder (negative inside: the depth)."""
-    z_in = np.minimum(pos[:, 2] - solid.z_min_m, solid.z_max_m - pos[:, 2])          # > 0 inside the height band
-    if hasattr(solid, "radius_m"):
-        h_in = solid.radius_m - np.hypot(pos[:, 0] - solid.center_m[0], pos[:, 1] - solid.center_m[1])
-    else:
-        foot = shapely.Polygon(solid.outline_m, [list(h) for h in solid.holes_m])
-        pts = shapely.points(pos[:, 0], pos[:, 1])
-        h_in = shapely.distance(pts, foot.boundary) * np.where(shapely.contains_xy(foot, pos[:, 0], pos[:, 1]), 1, -1)
-    inside = (z_in > 0) & (h_in > 0)
-    outside = np.hypot(np.maximum(-h_in, 0.0), np.maximum(-z_in, 0.0))
-    return np.where(inside, -np.minimum(z_in, h_in), outside)
-
-
 def _clearances(scenario: Scenario, pos: np.ndarray, t: np.ndarray, failures: list[str]
                 ) -> tuple[list[ObstacleClearance], np.ndarray]:
     """Per real box and solid: the closest approach (and where the track entered it); the clearance series (M,).
@@ -236,14 +207,14 @@ def _clearances(scenario: Scenario, pos: np.ndarray, t: np.ndarray, failures: li
     clearance = np.full(len(t), np.inf)
     shapes = [(box, box.name or f"obstacles[{i}]", scenario.margin_of(i), points_signed_distance(pos, box),
                lambda a, b, box=box: segment_intersects_box(a, b, box)) for i, box in enumerate(scenario.obstacles)]
-    shapes += [(s, s.name or f"solids[{i}]", scenario.planner.safety_margin_m, _solid_signed_distance(pos, s),
+    shapes += [(s, s.name or f"solids[{i}]", scenario.planner.safety_margin_m, solid_signed_distance(pos, s),
                 s.segment_intersects) for i, s in enumerate(scenario.solids)]
     for _, name, d, sd, crosses in shapes:
         clearance = np.minimum(clearance, sd)
         j = int(np.argmin(sd))
         c = float(sd[j])
         entry, entry_t = None, None
-        cross = _crossing_between_samples(pos, sd, crosses) if c >= 0 else None
+        cross = first_crossing(pos, sd, crosses) if c >= 0 else None
         if c < 0:
             first = int(np.flatnonzero(sd < 0)[0])
             entry, entry_t = tuple(float(v) for v in pos[first]), float(t[first])

@@ -15,7 +15,7 @@ import numpy as np
 from mavplan.core.scenario import Scenario
 from mavplan.errors import InputError
 from mavplan.mission import items as mi
-from mavplan.mission.build import mission_enu, positional_items
+from mavplan.mission.enu import mission_enu, positional_items
 
 
 @dataclass(frozen=True)

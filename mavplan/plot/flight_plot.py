@@ -18,7 +18,7 @@ import numpy as np
 from mavplan.core.scenario import Scenario
 from mavplan.core.trajectory import Trajectory
 from mavplan.flight.fly import FlightLog
-from mavplan.mission.build import mission_enu
+from mavplan.mission.enu import mission_enu
 from mavplan.mission.items import Mission
 from mavplan.validate import ValidationReport
 
