@@ -12,6 +12,7 @@ from typing import Iterable
 
 from mavplan.core.geodesy import deg_to_e7
 from mavplan.errors import InputError
+from mavplan.mission.home import Autopilot
 
 # MAV_FRAME
 FRAME_GLOBAL = 0                    # MAV_FRAME_GLOBAL (altitude AMSL), used for ArduPilot's home row
@@ -101,7 +102,7 @@ class Mission:
     home_lat_deg: float
     home_lon_deg: float
     home_alt_amsl_m: float
-    autopilot: str = "ardupilot"
+    autopilot: Autopilot = "ardupilot"
     fence: tuple[MissionItem, ...] = field(default_factory=tuple)
     params: tuple[tuple[str, float], ...] = field(default_factory=tuple)
 
