@@ -1,8 +1,8 @@
 """The many-flights engine: ``fly_many(tasks)`` flies seeded flights on Dask and returns their verdicts.
 
 One ``FlightTask`` is (label, scenario, mission, parameters, weather); flying it is one call of
-``fly_and_judge`` below (``mavplan.flight.fly.fly_mission`` then ``mavplan.validate.validate_flight``), so a
-flight here is judged exactly as ``mavplan validate`` judges it.  Tasks go to the workers in batches (one Dask
+``mavplan.validate.fly_and_judge`` (``fly_mission`` then ``validate_flight``), so a flight here is judged
+exactly as ``mavplan validate`` judges it.  Tasks go to the workers in batches (one Dask
 task per batch keeps the scheduler's ~1 ms per task small against flights of ~0.1–1 s); a batch lost with a
 killed worker is run again (``retries``).  ``on_batch`` sees each batch as it finishes, so a caller can append
 results to a file and keep them when the sweep is interrupted.
@@ -30,7 +30,7 @@ from mavplan.errors import InputError, MavplanError
 from mavplan.flight.fly import fly_mission
 from mavplan.mission.items import Mission
 from mavplan.sweep.draws import Weather
-from mavplan.validate import ValidationReport, validate_flight
+from mavplan.validate import ValidationReport, fly_and_judge
 
 RETRIES = 3
 """How often a batch is run again when its worker dies (Dask ``retries=``)."""
@@ -59,14 +59,6 @@ class FlightError:
     kind: str
     message: str
     exit_code: int
-
-
-def fly_and_judge(scenario: Scenario, mission: Mission, params: Any, *, wind_m_s: float, wind_from_deg: float,
-                  turbulence: str, seed: int) -> ValidationReport:
-    """Fly one mission and judge it, the two calls ``mavplan validate`` makes."""
-    log = fly_mission(scenario, mission, params, wind_m_s=wind_m_s, wind_from_deg=wind_from_deg,
-                      turbulence=turbulence, seed=seed)
-    return validate_flight(scenario, log)
 
 
 def _light(report: ValidationReport) -> ValidationReport:

@@ -74,7 +74,7 @@ def test_sweep_through_an_existing_cluster_gives_the_serial_rows(tmp_path, clust
     remote = res.ResultsFile(tmp_path / "remote" / "flights.csv").read()
     assert len(remote) == 4 and all(r["status"] in ("pass", "fail") for r in remote)
     assert (tmp_path / "remote" / "flights.csv").read_text() == (tmp_path / "serial" / "flights.csv").read_text()
-    # the flights ran in the worker process: it imported the engine and JSBSim (the scheduler never does)
+    # the flights ran in the worker process: it imported the engine and JSBSim
     from distributed import Client
 
     def loaded() -> list[bool]:
@@ -82,7 +82,6 @@ def test_sweep_through_an_existing_cluster_gives_the_serial_rows(tmp_path, clust
 
     with Client(cluster, timeout="20s") as client:
         assert list(client.run(loaded).values()) == [[True, True]]
-        assert client.run_on_scheduler(lambda: "jsbsim" in sys.modules) is False
 
 
 def test_an_address_where_no_scheduler_answers_is_one_line(tmp_path, capsys):

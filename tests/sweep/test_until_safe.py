@@ -9,52 +9,84 @@ import pytest
 from mavplan.cli import main
 from mavplan.sweep.until_safe import validation_weathers
 
-from conftest import MISSIONS
-
 pytestmark = [pytest.mark.slow, pytest.mark.sim]
-PAPER2 = str(MISSIONS / "paper-2.toml")
+# A straight 400 m leg passing 3 m beside a tower: it flies by with about 2.7 m to spare, under the 3 m floor
+SIDE_BOX = """
+name = "side-box"
+[origin]
+lat_deg = -35.363261
+lon_deg = 149.165230
+alt_amsl_m = 584.0
+[vehicle]
+v_max_m_s = 36.0
+a_max_m_s2 = [2.0, 2.0, 2.0]
+[start]
+pos_m = [0.0, 0.0, 40.0]
+vel_m_s = [0.0, 17.0, 0.0]
+[goal]
+pos_m = [0.0, 400.0, 40.0]
+[planner]
+horizon_s = 24.0
+dt_s = 0.3
+safety_margin_m = 2.0
+[[obstacles]]
+name = "tower"
+min_m = [3.0, 190.0, 0.0]
+max_m = [23.0, 210.0, 60.0]
+"""
+FLOOR = 3.0
 
 
-def _plan(tmp_path, *extra):
-    return main(["plan", PAPER2, "--validate", "--wind", "5", "--turbulence", "none", "--seeds", "4",
-                 "--scheduler", "serial", "--waypoints", str(tmp_path / "m.waypoints"), "--params",
-                 str(tmp_path / "m.parm"), "--json", str(tmp_path / "plan.json"), *extra])
+@pytest.fixture
+def side_box(tmp_path):
+    path = tmp_path / "side-box.toml"
+    path.write_text(SIDE_BOX)
+    out = tmp_path / "out"
+    out.mkdir()
+    return path, out
 
 
-def test_validate_grows_the_margin_until_every_flight_keeps_the_floor(tmp_path, capsys):
-    assert _plan(tmp_path) == 0
+def _plan(scenario, out, *extra):
+    return main(["plan", str(scenario), "--validate", "--wind", "4", "--turbulence", "light", "--seeds", "4",
+                 "--clearance-floor-m", f"{FLOOR:g}", "--scheduler", "serial", "--waypoints", str(out / "m.waypoints"),
+                 "--params", str(out / "m.parm"), "--json", str(out / "plan.json"), *extra])
+
+
+def test_validate_grows_the_margin_until_every_flight_keeps_the_floor(side_box, capsys):
+    scenario, out = side_box
+    assert _plan(scenario, out) == 0
     err = capsys.readouterr().err
     rounds = [line for line in err.splitlines() if "validation round" in line]
-    # paper-2 with 5 m/s from 248.5° (seed 3) keeps only +0.23 m to obstacle-1 with the 2 m margin: it grows
-    assert len(rounds) >= 2 and "obstacle-1 2.00 m" in rounds[0] and "obstacle-1 2.00 m" not in rounds[-1]
+    assert len(rounds) >= 2 and "tower 2.00 m" in rounds[0] and "tower 2.00 m" not in rounds[-1]
     assert "flown-safe after" in err
-    saved = json.loads((tmp_path / "plan.json").read_text())
-    margins = {b["name"]: b.get("margin_m") for b in saved["scenario"]["obstacles"]}
-    assert margins["obstacle-1"] > 2.0 and margins["obstacle-2"] is None
-    # an independent check: the written mission, flown again by `mavplan validate` in the worst weather, keeps the floor
-    worst = validation_weathers(5.0, "none", 4)[4]
-    assert worst.seed == 3
-    report = tmp_path / "r.json"
-    assert main(["validate", str(tmp_path / "m.waypoints"), "--scenario", PAPER2, "--params", str(tmp_path / "m.parm"),
-                 "--wind", "5", "--wind-dir-deg", f"{worst.wind_from_deg:g}", "--seed", "3", "--report", str(report),
-                 "--quiet"]) == 0
-    assert json.loads(report.read_text())["min_clearance_m"] >= 0.5
+    saved = json.loads((out / "plan.json").read_text())
+    assert saved["scenario"]["obstacles"][0]["margin_m"] > 2.0
+    # an independent check: the written mission, flown again by `mavplan validate` in every validation weather,
+    # keeps the floor
+    for w in validation_weathers(4.0, "light", 4):
+        report = out / f"r{w.seed}{w.turbulence}.json"
+        assert main(["validate", str(out / "m.waypoints"), "--scenario", str(scenario), "--params", str(out / "m.parm"),
+                     "--wind", f"{w.wind_m_s:g}", "--wind-dir-deg", f"{w.wind_from_deg:g}", "--turbulence",
+                     w.turbulence, "--seed", str(w.seed), "--report", str(report), "--quiet"]) == 0
+        assert json.loads(report.read_text())["min_clearance_m"] >= FLOOR
 
 
-def test_no_mission_passes_in_the_rounds_given_exits_8_and_writes_nothing(tmp_path, capsys):
-    assert _plan(tmp_path, "--validate-rounds", "1") == 8
+def test_no_mission_passes_in_the_rounds_given_exits_8_and_writes_nothing(side_box, capsys):
+    scenario, out = side_box
+    assert _plan(scenario, out, "--validate-rounds", "1") == 8
     err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert err.startswith("mavplan: error: paper-2: no mission passes its validation flights in 1 rounds")
-    assert "obstacle-1 2.00 m" in err and "+0.23 m" in err
-    assert list(tmp_path.iterdir()) == []
+    assert err.startswith("mavplan: error: side-box: no mission passes its validation flights in 1 rounds")
+    assert "tower 2.00 m" in err and "floor 3 m" in err
+    assert list(out.iterdir()) == []
 
 
 @pytest.mark.parametrize("extra, message", [
     (["--seeds", "-1"], "--seeds"), (["--wind", "40"], "--wind"), (["--validate-rounds", "0"], "--validate-rounds"),
     (["--clearance-floor-m", "-1"], "--clearance-floor-m"),
 ])
-def test_bad_validate_options(tmp_path, capsys, extra, message):
-    assert _plan(tmp_path, *extra) == 2
+def test_bad_validate_options(side_box, capsys, extra, message):
+    scenario, out = side_box
+    assert _plan(scenario, out, *extra) == 2
     err = capsys.readouterr().err
     assert message in err.splitlines()[-1]
-    assert list(tmp_path.iterdir()) == []
+    assert list(out.iterdir()) == []
