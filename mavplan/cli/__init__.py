@@ -12,12 +12,11 @@ import os
 import sys
 
 from mavplan import __version__
+from mavplan.cli import export, fake_vehicle, plan, sweep, upload, validate
 from mavplan.errors import MavplanError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from mavplan.cli import export, fake_vehicle, plan, sweep, upload, validate
-
     parser = argparse.ArgumentParser(
         prog="mavplan",
         description="Plan obstacle-avoiding fixed-wing trajectories (MILP/HiGHS), export or upload them as "

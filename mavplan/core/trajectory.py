@@ -104,9 +104,7 @@ class Trajectory:
             raise InputError(f"{source}: arrival_step must be a whole step number, got {str(arrival)[:40]}")
         if not 0 <= arrival <= n:
             raise InputError(f"{source}: arrival_step {arrival} is not a step of the plan (0..{n})")
-        dt = _scalar(d, "dt_s", source)
-        if not dt > 0:
-            raise InputError(f"{source}: dt_s must be > 0, got {dt}")
+        dt = _scalar(d, "dt_s", source)  # its sign and size are the verification's (plan.verify): exit 5
         gap = d.get("mip_gap")
         status = _get(d, "status", source)
         if status not in STATUSES:
