@@ -1,7 +1,7 @@
 """Upload benchmark: a 200-item mission over loopback UDP (and TCP), clean and through the seeded fault proxy.
 
-    /tmp/venv/bin/python bench/upload.py                 # all figures (several minutes, runs in parallel)
-    /tmp/venv/bin/python bench/upload.py --runs 10       # fewer lossy runs
+    .venv/bin/python bench/upload.py                 # all figures (several minutes, runs in parallel)
+    .venv/bin/python bench/upload.py --runs 10       # fewer lossy runs
 
 Prints:
 1. clean loopback upload + read-back verify time (median of 7; goal <= 1 s), against the fake ArduPilot
@@ -9,7 +9,8 @@ Prints:
 2. 100 seeded runs at 30 % loss each way (+5 % duplicates, +5 % reordering) against a fast re-requesting
    vehicle: verified runs (goal 100/100), corrupted runs (reported verified but the vehicle holds something
    else; goal 0), median time;
-3. 100 runs at 10 % loss with ArduPilot timing (1 s re-request, 8 s cancel; goal >= 99/100);
+3. 100 runs at 10 % loss with ArduPilot's rules (1 s re-request, 8 s cancel, an item outside a transfer answered
+   MAV_MISSION_ERROR, AP_Mission storage; goal 100/100 verified, 0 false successes);
 4. runs at 30 % loss with ArduPilot timing: false successes (goal 0) — failures are expected and honest.
 
 "Corrupted" is judged against the fake vehicle's own storage, not against mavplan's report.
@@ -56,18 +57,22 @@ def run_once(kind: str, seed: int, retries: int = 5) -> dict:
         port = int(v.url.rsplit(":", 1)[1])
         with FaultProxy(port, seed=seed, drop_up=loss, drop_down=loss, duplicate=0.05, reorder=0.05) as proxy:
             err = None
+            late = False
             try:
                 link = connect(proxy.url, heartbeat_timeout_s=20)
                 try:
-                    upload_mission(link, mission, timeouts)
+                    rep = upload_mission(link, mission, timeouts)
+                    late = any("re-sent last item" in n for n in rep.notes)
                 finally:
                     link.close()
             except LinkError as exc:
                 err = f"{type(exc).__name__}: {exc}"
+                late = "re-sent last item" in err
             dt = time.monotonic() - t0
         truth = _truth_ok(v, mission)
     return {"kind": kind, "seed": seed, "ok": err is None, "err": err, "truth": truth, "s": dt,
-            "mismatch_exit": bool(err and err.startswith("MissionMismatchError"))}
+            "mismatch_exit": bool(err and err.startswith("MissionMismatchError")),
+            "late_nack": late, "outside": v.errors_outside_transfer}
 
 
 def _fake_times(vehicle_factory, mission, repeats: int) -> list[float]:
@@ -139,6 +144,10 @@ def report(title: str, results: list[dict], goal: str) -> None:
             kinds[key] = kinds.get(key, 0) + 1
     for k, c in sorted(kinds.items(), key=lambda kv: -kv[1])[:4]:
         print(f"    {c:3d} x {k}")
+    late = [r for r in results if r.get("late_nack")]
+    print(f"    final ACK lost, re-sent last item answered MAV_MISSION_ERROR (ArduPilot's rule): {len(late)} runs, "
+          f"{sum(r['ok'] for r in late)} of them verified; items answered ERROR outside a transfer: "
+          f"{sum(r.get('outside', 0) for r in results)} in all runs")
     sys.stdout.flush()
 
 
@@ -173,7 +182,7 @@ def main() -> None:
         res = lossy("ardu10", args.runs, max(args.workers, 16), args.ardu_retries)
         report(f"10 % loss each way, ArduPilot timing (1 s re-request, 8 s cancel), {args.ardu_retries} retries, "
                f"{args.runs} seeds", res,
-               "goal >= 99/100 verified")
+               "goal 100/100 verified, 0 false successes")
         print(f"    (wall {time.monotonic() - t0:.0f} s)")
     if args.only in (None, "ardu30"):
         t0 = time.monotonic()

@@ -19,11 +19,12 @@ from mavplan.mission.items import (FRAME_CANONICAL, FRAME_GLOBAL, FRAME_GLOBAL_R
                            MISSION_TYPE_MISSION, Mission, MissionItem)
 from mavplan.link.connection import VehicleLink
 from mavplan.link.mission_protocol import (MISSION_DENIED, MISSION_OPERATION_CANCELLED, MissionRefused, Progress,
-                                           Timeouts, TransferFailed, check_wire, clear_items, download_items,
-                                           result_text, type_name, upload_items, with_attempts)
+                                           Timeouts, TransferFailed, clear_items, download_items, result_text,
+                                           type_name, upload_items, with_attempts)
 from mavplan.link.params import ParamOutcome, set_params
 from mavplan.link.vehicle_rules import adapt_to_vehicle, autopilot_name, check_for_vehicle, terms_for
 from mavplan.link.verify import Comparison, compare_items
+from mavplan.link.wire import check_wire
 
 Log = Callable[[str], None]
 DENIED_WAIT_S = 10.0   # ArduPilot keeps a broken upload open (and refuses downloads) for 8 s

@@ -77,6 +77,12 @@ def check_for_vehicle(link: VehicleLink, items: tuple[MissionItem, ...], what: s
     changed: list[str] = []
     first = 1 if items and items[0].mission_type == MISSION_TYPE_MISSION else 0
     for it in items[first:]:
+        if it.current in (2, 3):
+            raise InputError(f"{what}: item {it.seq} has current = {it.current}, which ArduPilot takes as a guided-"
+                             f"mode command, not a mission item (GCS_MAVLINK::handle_mission_item); nothing sent")
+        if it.command == 177 and not 0 < aps.to_int(it.param1, 16, False) < len(items):
+            raise InputError(f"{what}: item {it.seq}: DO_JUMP to item {it.param1:g}, which the mission does not "
+                             f"have; ArduPilot would refuse it (MAV_MISSION_ERROR); nothing sent")
         try:
             back = aps.readback(it)
         except aps.NotModelled:

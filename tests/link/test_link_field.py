@@ -132,6 +132,8 @@ def test_truncated_new_mission_after_a_failed_upload_exits_7():
     (MissionItem(5, 70000, 2), "is not a MAV_CMD"),
     (MissionItem(5, 16, 40, x_lat_e7=1, y_lon_e7=1), "is not a MAV_FRAME"),
     (MissionItem(5, 17, 6, param4=float("nan"), x_lat_e7=1, y_lon_e7=1), "ArduPilot would refuse it"),
+    (MissionItem(5, 177, 2, param1=99.0, param2=1.0), "DO_JUMP to item 99"),
+    (MissionItem(5, 16, 6, current=2, x_lat_e7=1, y_lon_e7=1), "guided-mode command"),
 ])
 def test_everything_on_the_wire_is_checked_before_mission_count(bad, what):
     mission = replace(NEW, items=NEW.items[:5] + (bad,) + tuple(replace(it, seq=it.seq + 1) for it in NEW.items[5:]))
@@ -192,3 +194,22 @@ def test_fake_answers_an_item_outside_a_transfer_with_mav_mission_error():
             pass
     assert msg is not None and msg.type == 1 and v.errors_outside_transfer == 1
     assert holds(v, OLD)
+
+
+def test_a_late_error_ack_arriving_before_the_read_backs_count_does_not_fail_it():
+    """A second MAV_MISSION_ERROR for a re-sent last item (a duplicate) can arrive when the read-back has
+    just asked for the list: ArduPilot never answers MISSION_REQUEST_LIST with ERROR, so it is stale."""
+    class LateError(FakeVehicle):
+        sent = 0
+
+        def _handle(self, msg):
+            if msg.get_type() == "MISSION_REQUEST_LIST" and self.sent == 0:
+                self.sent += 1
+                self._ack((msg.get_srcSystem(), msg.get_srcComponent()), 1, 0)
+            super()._handle(msg)
+
+    with LateError.udp(replace(QUICK, lose_final_acks=1), mission=OLD.items) as v:
+        link = connect(v.url, heartbeat_timeout_s=3)
+        report = upload_mission(link, NEW, FAST)
+        link.close()
+    assert v.sent == 1 and report.verified == {"mission": 30}
