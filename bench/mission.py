@@ -21,6 +21,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
+from synthetic_mission import dense_trajectory, distance_to_polyline  # noqa: E402  (tests/ on the path above)
+
+from mavplan.core.scenario import load_scenario  # noqa: E402
+from mavplan.errors import MavplanError  # noqa: E402
+from mavplan.flight.fly import fly_mission  # noqa: E402
+from mavplan.mission.build import MissionOptions, plan_mission  # noqa: E402
+from mavplan.plan.solve import plan  # noqa: E402
+from mavplan.validate import validate_flight  # noqa: E402
+
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -29,13 +38,6 @@ def main() -> int:
     ap.add_argument("--fly", action="store_true")
     ap.add_argument("--scenarios", default="1,2,3")
     a = ap.parse_args()
-
-    from synthetic_mission import dense_trajectory, distance_to_polyline
-
-    from mavplan.errors import MavplanError
-    from mavplan.mission.build import MissionOptions, plan_mission
-    from mavplan.core.scenario import load_scenario
-    from mavplan.plan.solve import plan
 
     for n in (int(s) for s in a.scenarios.split(",")):
         sc = load_scenario(ROOT / "missions" / f"paper-{n}.toml")
@@ -60,9 +62,6 @@ def main() -> int:
                     f"{1000 * statistics.median(times):8.1f}")
             if a.fly:
                 try:
-                    from mavplan.flight.fly import fly_mission
-                    from mavplan.validate import validate_flight
-
                     r = validate_flight(sc, fly_mission(sc, b.mission, None))
                     line += f"  {r.min_clearance_m:+.2f} m {'PASS' if r.passed else 'FAIL'}"
                 except MavplanError as exc:
