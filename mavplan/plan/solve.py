@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass
 from typing import Callable
 
+import highspy
 import numpy as np
 
 from mavplan.plan import model as milp
@@ -86,14 +87,20 @@ class Progress:
         print(f"[{now - self.t0:6.1f} s] {self.label}{text}", file=sys.stderr, flush=True)
 
 
-def run_highs(model: milp.Model, time_limit_s: float, progress: Progress | None = None) -> RunResult:
-    """Solve ``model`` with HiGHS (single thread, log off) within ``time_limit_s``; never raises on status."""
+def run_highs(model: milp.Model, time_limit_s: float, progress: Progress | None = None,
+              start: np.ndarray | None = None) -> RunResult:
+    """Solve ``model`` with HiGHS (single thread, log off) within ``time_limit_s``; never raises on status.
+    ``start`` (n_cols,): a feasible solution to begin from (HiGHS ignores it when it is not feasible)."""
     h = milp.new_highs()
     h.setOptionValue("threads", THREADS)
     h.setOptionValue("random_seed", 0)
     h.setOptionValue("mip_rel_gap", MIP_REL_GAP)
     h.setOptionValue("time_limit", float(max(time_limit_s, 0.01)))
     model.to_highs(h)
+    if start is not None:  # a known plan as the first incumbent
+        sol = highspy.HighsSolution()
+        sol.col_value = [float(v) for v in start]
+        h.setSolution(sol)
     t0 = time.monotonic()
     first: list[float] = []
 
