@@ -27,14 +27,17 @@ import numpy as np
 from scipy import sparse
 
 from mavplan.core.obstacles import label, plan_problems
-from mavplan.core.scenario import Scenario
+from mavplan.core.scenario import Box, Scenario
 from mavplan.core.shapes import Prism
 from mavplan.core.trajectory import Trajectory
-from mavplan.errors import InfeasibleError, NoSolutionError, UnsafePlanError
+from mavplan.errors import InfeasibleError, MavplanError, NoSolutionError, UnsafePlanError
 from mavplan.plan import model as milp
 from mavplan.plan import solve, verify
+from mavplan.plan.layout import FACES
 
 MAX_LAZY_ROUNDS = solve.MAX_LAZY_ROUNDS
+WARM_FRACTION = 0.25
+"""Share of the time limit the first plan (around boxes that hold the pieces, by the exact box search) may take."""
 
 
 def _range(normals: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -49,10 +52,10 @@ def _bulge(normals: np.ndarray, amax: np.ndarray, dt: float) -> np.ndarray:
 
 
 def add_solids(scenario: Scenario, model: milp.Model, intersample: frozenset[tuple[int, int, int]] = frozenset()
-               ) -> tuple[milp.Model, int]:
+               ) -> tuple[milp.Model, list]:
     """``model`` with the avoidance rows of every solid's grown pieces, and the (k, solid, piece) inter-sample rows.
 
-    Returns (the extended model, the number of binaries added).  Raises ``ValueError`` when a step can reach no
+    Returns (the extended model, per binary added: (its steps, the face normal (3,), the offset)).  Raises ``ValueError`` when a step can reach no
     face of a piece it must avoid (then no plan exists within the bounds).
     """
     lay = model.layout
@@ -66,6 +69,7 @@ def add_solids(scenario: Scenario, model: milp.Model, intersample: frozenset[tup
     n0 = model.A.shape[1]
     r, c, v, rlo, rhi = [], [], [], [], []
     n_new = 0
+    faces_of: list[tuple[tuple[int, ...], np.ndarray, float]] = []  # per new binary: (steps, normal, offset)
 
     def row(entries: list[tuple[int, float]], low: float) -> None:
         k = len(rlo)
@@ -92,6 +96,7 @@ def add_solids(scenario: Scenario, model: milp.Model, intersample: frozenset[tup
             if not one:
                 n_new += 1
                 sel.append(col)
+                faces_of.append((steps, normals[f], float(offs[f])))
             for (mn, _), k in zip(mins, steps):
                 big = offs[f] - mn[f]
                 if big <= 0:
@@ -127,7 +132,68 @@ def add_solids(scenario: Scenario, model: milp.Model, intersample: frozenset[tup
         col_hi=np.concatenate([model.col_hi, np.ones(n_new)]),
         integrality=np.concatenate([model.integrality, np.ones(n_new, dtype=bool)]),
         row_lo=np.concatenate([model.row_lo, rlo]), row_hi=np.concatenate([model.row_hi, rhi]),
-    ), n_new
+    ), faces_of
+
+
+def arrival_bound_row(scenario: Scenario, model: milp.Model) -> milp.Model:
+    """``model`` plus the valid row  Σ|a| >= Σ_K β_K · LB_K, LB_K the closed-form bound of arriving at step K.
+
+    p_K = p_0 + K·T·v_0 + T²·Σ_j (K−j−½)·a_j with every weight at most K−½, so each axis needs
+    Σ|a_i| >= |g_i − p_0,i − K·T·v_0,i| / (T²·(K−½)).  Without it the relaxation spreads β over the arrival
+    steps and HiGHS's bound stays near 0; with it the root bound is at least min_K LB_K.
+    """
+    lay = model.layout
+    steps = tuple(getattr(lay, "beta_steps", ()))
+    if not steps:
+        return model
+    n, dt = lay.n_steps, scenario.planner.dt_s
+    p0 = np.array([model.col_lo[lay.pos(0, i)] for i in range(3)])  # step 0 is fixed: its bounds are the state
+    v0 = np.array([model.col_lo[lay.vel(0, i)] for i in range(3)])
+    g = np.asarray(scenario.goal_pos_m, float)
+    lbs = [float(np.sum(np.abs(g - p0 - k * dt * v0))) / (dt * dt * (k - 0.5)) for k in steps]
+    cols = [lay.acc_pos(k, i) for k in range(n) for i in range(3)] + \
+        [lay.acc_neg(k, i) for k in range(n) for i in range(3)] + [lay.beta(k) for k in steps]
+    vals = [1.0] * (6 * n) + [-lb for lb in lbs]
+    row = sparse.csr_matrix((vals, ([0] * len(cols), cols)), shape=(1, model.A.shape[1]))
+    return replace(model, A=sparse.vstack([model.A, row]).tocsr(), row_lo=np.append(model.row_lo, 0.0),
+                   row_hi=np.append(model.row_hi, np.inf))
+
+
+def box_plan(scenario: Scenario, time_limit_s: float) -> Trajectory | None:
+    """A quick safe plan: every piece replaced by the box around it grown by the margin (the search of
+    ``mavplan.plan.search``, which is fast on boxes).  The grown box holds the grown piece and the box it
+    stands on holds the real piece, so the plan is safe for the real shapes too.  None when it finds none."""
+    d = scenario.planner.safety_margin_m
+    boxes = []
+    for solid in scenario.solids:
+        for p in solid.pieces:
+            lo, hi = p.inflated(d).bounds_m
+            boxes.append(Box(tuple(lo + d), tuple(hi - d), solid.name))
+    boxed = replace(scenario, obstacles=tuple(scenario.obstacles) + tuple(boxes), solids=())
+    try:
+        return solve.plan(boxed, time_limit_s=time_limit_s, quiet=True)
+    except MavplanError:
+        return None
+
+
+def start_vector(scenario: Scenario, model: milp.Model, faces_of: list, traj: Trajectory) -> np.ndarray | None:
+    """The solution vector (n_cols,) of ``traj`` in ``model`` (binaries: the faces each step is beyond)."""
+    lay = model.layout
+    if getattr(lay, "sector_keys", None) or traj.arrival_step not in (tuple(lay.beta_steps) or
+                                                                        (model.fixed_arrival,)):
+        return None
+    pos = traj.pos_m
+    boxes = scenario.inflated_obstacles
+    sides = {}
+    for k, b, s in lay.side_keys:
+        if s < 6:
+            i, sg = FACES[s]
+            face = boxes[b].max_m[i] if sg > 0 else boxes[b].min_m[i]
+            sides[(k, b, s)] = float(pos[k, i] >= face - 1e-7 if sg > 0 else pos[k, i] <= face + 1e-7)
+    x = lay.pack(pos, traj.vel_m_s, traj.acc_m_s2, traj.arrival_step, sides)[:lay.n_cols]
+    extra = [float(all(nrm @ pos[k] >= off - 1e-7 for k in steps)) for steps, nrm, off in faces_of]
+    x = np.concatenate([x, extra])
+    return x if len(x) == model.A.shape[1] else None
 
 
 def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool = False, *,
@@ -144,6 +210,11 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
     info: dict = {"formulation": "mavplan", "method": "HiGHS MILP (prisms)", "n_steps": scenario.planner.n_steps,
                   "lazy_rounds": 0}
     last = ""
+    warm = box_plan(scenario, WARM_FRACTION * time_limit_s)
+    if warm is not None:
+        info["first_feasible_s"] = time.monotonic() - t0
+        progress.say(f"first plan {warm.objective:.4f}: around the boxes that hold the pieces", force=True)
+    bound0 = 0.0  # the bound proved before any inter-sample rule (the rules are not in the user's problem)
     for _round in range(MAX_LAZY_ROUNDS + 1):
         remaining = deadline - time.monotonic()
         if remaining <= 0:
@@ -151,24 +222,36 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
         try:
             model = milp.build(scenario, "mavplan", arrival_steps=steps, intersample=frozenset(box_cuts),
                                arc_cuts=frozenset(arc_cuts))
-            model, n_bin = add_solids(scenario, model, frozenset(solid_cuts))
+            model, faces_of = add_solids(scenario, model, frozenset(solid_cuts))
+            model = arrival_bound_row(scenario, model)
         except ValueError as exc:
             if box_cuts or solid_cuts:
                 raise UnsafePlanError(f"{scenario.name}: no plan keeps both ends of the cut steps beyond one face "
                                       f"(last: {last}); try a smaller dt_s") from None
             raise InfeasibleError(f"{scenario.name}: infeasible before solving: {exc}") from None
         info.update(n_cols=int(model.A.shape[1]), n_binaries=model.n_binaries, n_rows=model.n_rows,
-                    solid_binaries=n_bin)
+                    solid_binaries=len(faces_of))
         started = time.monotonic()
-        res = solve.run_highs(model, remaining, progress)
+        x0 = None if warm is None else start_vector(scenario, model, faces_of, warm)
+        res = solve.run_highs(model, remaining, progress, start=x0)
+        bound = max(res.bound, 0.0) if np.isfinite(res.bound) else 0.0
+        if _round == 0:
+            bound0 = bound
         if res.first_feasible_s is not None and info.get("first_feasible_s") is None:
             info["first_feasible_s"] = started - t0 + res.first_feasible_s
         if res.status == "infeasible" and (box_cuts or solid_cuts):
             raise UnsafePlanError(f"{scenario.name}: every plan found cuts an obstacle between steps and none keeps "
                                   f"both ends of the cut steps beyond one face (last: {last}); try a smaller dt_s")
-        solve._raise_for(scenario, res, time_limit_s)
-        traj = solve.to_trajectory(scenario, model, res, "optimal" if res.status == "optimal" else "feasible",
-                                   time.monotonic() - t0)
+        if res.x is None and res.status == "stopped" and warm is not None:  # time is up: the box plan, gap to the bound
+            traj = replace(warm, mip_gap=(warm.objective - bound) / max(warm.objective, 1e-9), status="feasible",
+                           solve_time_s=time.monotonic() - t0)
+        else:
+            solve._raise_for(scenario, res, time_limit_s)
+            traj = solve.to_trajectory(scenario, model, res, "optimal" if res.status == "optimal" else "feasible",
+                                       time.monotonic() - t0)
+        if _round > 0 and traj.objective > 1e-9:  # optimal only under the rules added: the gap is to bound0
+            gap = max(traj.mip_gap, (traj.objective - bound0) / traj.objective)
+            traj = replace(traj, mip_gap=float(gap), status="optimal" if gap <= solve.MIP_REL_GAP else "feasible")
         rep = verify.verify(boxes_only, traj)
         problems, cuts = plan_problems(scenario.solids, scenario.planner.safety_margin_m, traj.pos_m, traj.vel_m_s,
                                        traj.acc_m_s2, traj.dt_s, first_index=len(scenario.obstacles))

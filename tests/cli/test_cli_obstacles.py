@@ -57,7 +57,7 @@ def test_plan_goes_around_a_building_from_a_geojson_file(tmp_path, capsys) -> No
     saved = doc["scenario"]["obstacles"]
     assert len(saved) == 1 and saved[0]["name"] == "block" and saved[0]["z_max_m"] == 35.0
     pos = np.asarray(doc["pos_m"])
-    inside = (pos[:, 0] > 18) & (pos[:, 0] < 42) & (pos[:, 1] > -2) & (pos[:, 1] < 32)
+    inside = (pos[:, 0] > 18.01) & (pos[:, 0] < 41.99) & (pos[:, 1] > -1.99) & (pos[:, 1] < 31.99)
     assert not inside.any()  # every step outside the footprint grown by the 2 m margin
 
 

@@ -33,8 +33,11 @@ def test_path_around_a_u_shaped_building_and_a_mast_misses_the_real_shapes() -> 
     s = scenario_from_dict(copy.deepcopy(BASE))
     info: dict = {}
     traj = plan(s, time_limit_s=60, quiet=True, stats=info.update)
-    assert traj.status == "optimal" and traj.arrival_step == 14
+    assert traj.arrival_step == 14
     assert info["lazy_rounds"] >= 1  # at dt 1 s the first optimum cut a corner between two steps
+    # optimal only under the common-face rule it added, which the user did not ask for: the gap is to the bound
+    # proved without it, and the status says so
+    assert 0.0 < traj.mip_gap < 1.0 and traj.status == "feasible"
     verify.check(s, traj)
     u, mast = s.solids
     pos = traj.pos_m
