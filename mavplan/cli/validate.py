@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from mavplan.core.files import check_writable, write_atomic
+from mavplan.core.files import OutputSet
 from mavplan.core.scenario import load_scenario
 from mavplan.errors import InputError, ValidationFailed
 from mavplan.flight.fly import fly_mission
@@ -109,11 +109,10 @@ def _params(args: argparse.Namespace, mission_path: Path) -> tuple[Any, str]:
 def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.wind) and args.wind >= 0):
         raise InputError(f"--wind must be a speed >= 0 m/s, got {args.wind}")
-    outs = [o for o in (args.report, args.track, args.plot) if o]
-    for out in outs:
-        check_writable(out, args.force)
-    if len(set(map(str, outs))) != len(outs):
-        raise InputError("--report, --track and --plot must name different files")
+    outs = OutputSet(force=args.force)  # claimed before the flight, written together after it (docs/files.md)
+    for out in (args.report, args.track, args.plot):
+        if out:
+            outs.claim(out)  # an existing file without --force, or two options naming one file: exit 2 now
     if args.plot and Path(args.plot).suffix.lower() not in (".png", ".svg", ".pdf"):
         raise InputError(f"{args.plot}: --plot writes .png, .svg or .pdf")
     path = Path(args.mission)
@@ -129,13 +128,14 @@ def run(args: argparse.Namespace) -> int:
         doc = report.to_dict()
         doc["params"] = log.params.to_dict()
         doc["params_source"] = params_source
-        write_atomic(args.report, json.dumps(doc, indent=1) + "\n", force=args.force)
+        outs.add(args.report, json.dumps(doc, indent=1) + "\n")
     if args.track:
         rows = ["t_s,x_m,y_m,z_m"] + [f"{t:.3f},{p[0]:.4f},{p[1]:.4f},{p[2]:.4f}"
                                       for t, p in zip(log.t_s, log.pos_m)]
-        write_atomic(args.track, "\n".join(rows) + "\n", force=args.force)
+        outs.add(args.track, "\n".join(rows) + "\n")
     if args.plot:
-        write_atomic(args.plot, plot_flight(scenario, mission, traj, log, report, args.plot), force=args.force)
+        outs.add(args.plot, plot_flight(scenario, mission, traj, log, report, args.plot))
+    outs.commit()  # also on a FAIL verdict: a FAIL report is a result, not an error
     if not args.quiet:
         print(summary(report))
     if not report.passed:
