@@ -1,0 +1,147 @@
+"""The sweep's figures: 1,000 flights of paper-2 (three turbulence levels, wind 0–8 m/s from 0–360°).
+
+    nice python bench/sweep.py [--flights 1000] [--out /tmp/sweep-bench]
+
+1. The same tasks flown three ways, each timed from the call to the last result: a plain loop in this process
+   (``scheduler="serial"``, no Dask), a LocalCluster of 1 worker and one of 2 workers (cluster start-up included,
+   and measured alone).  Printed: wall times, the 1→2 worker speed-up, flights/s per worker against the plain loop
+   (Dask's overhead), and whether the three gave identical rows.
+2. ``mavplan sweep`` run as a program: once uninterrupted, once interrupted with SIGINT (Ctrl-C) when about 40 %
+   of the flights are in flights.csv and then run again with ``--resume``; flights.csv and the table of the two
+   are compared byte for byte.  The table of the uninterrupted run is printed.
+Timings go to OUT/timings.csv.  On a shared machine the absolute figures are noisy; the ratios come from one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "missions" / "paper-2.toml"
+LEVELS = ("none", "light", "moderate")
+
+
+def _timed(label: str, fn):
+    t0 = time.perf_counter()
+    out = fn()
+    wall = time.perf_counter() - t0
+    print(f"  {label}: {wall:.1f} s", flush=True)
+    return out, wall
+
+
+def engine_figures(n_seeds: int) -> list[dict]:
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    from mavplan.sweep import results as res
+    from mavplan.sweep.campaign import SweepSettings, load_input, tasks_for
+    from mavplan.sweep.draws import Range
+    from mavplan.sweep.engine import fly_many
+
+    inp = load_input(SCENARIO)
+    tasks = tasks_for([inp], SweepSettings(n_seeds, Range(0.0, 8.0), Range(0.0, 360.0), LEVELS))
+    n = len(tasks)
+    print(f"{n} flights of paper-2 ({n_seeds} seeds x {', '.join(LEVELS)}; wind uniform 0-8 m/s from 0-360 deg)")
+
+    def startup() -> None:
+        with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None,
+                          silence_logs=logging.ERROR) as c, Client(c):
+            pass
+
+    _, t_start = _timed("LocalCluster(2) start and stop alone", startup)
+    serial, t0 = _timed("plain loop, this process", lambda: fly_many(tasks, scheduler="serial"))
+    one, t1 = _timed("Dask LocalCluster, 1 worker", lambda: fly_many(tasks, workers=1))
+    two, t2 = _timed("Dask LocalCluster, 2 workers", lambda: fly_many(tasks, workers=2))
+    rows = [[res.row_of(t.label, t.weather, r) for t, r in zip(tasks, out)] for out in (serial, one, two)]
+    same = rows[0] == rows[1] == rows[2]
+    sim_s = sum(getattr(r, "sim_time_s", 0.0) for r in serial)
+    print(f"  speed-up 1 -> 2 workers: {t1 / t2:.2f}x (goal >= 1.8)")
+    print(f"  flights/s per worker: plain loop {n / t0:.2f}, Dask 1 worker {n / t1:.2f} (overhead "
+          f"{100 * (t1 / t0 - 1):+.1f} %), Dask 2 workers {n / t2 / 2:.2f} per worker "
+          f"(overhead {100 * (2 * t2 / t0 - 1):+.1f} %); goal <= 10 %")
+    print(f"  simulated {sim_s:.0f} s of flight; rows identical across the three runs: {same}")
+    return [
+        {"run": "plain_loop", "workers": 1, "flights": n, "wall_s": round(t0, 2), "flights_per_s_per_worker": round(n / t0, 3)},
+        {"run": "dask_local", "workers": 1, "flights": n, "wall_s": round(t1, 2), "flights_per_s_per_worker": round(n / t1, 3)},
+        {"run": "dask_local", "workers": 2, "flights": n, "wall_s": round(t2, 2),
+         "flights_per_s_per_worker": round(n / t2 / 2, 3)},
+        {"run": "cluster_startup", "workers": 2, "flights": 0, "wall_s": round(t_start, 2), "flights_per_s_per_worker": ""},
+        {"run": "rows_identical", "workers": "", "flights": n, "wall_s": "", "flights_per_s_per_worker": int(same)},
+    ]
+
+
+def _sweep_cmd(out: Path, n_seeds: int, *extra: str) -> list[str]:
+    return [sys.executable, "-m", "mavplan", "sweep", str(SCENARIO), "--seeds", str(n_seeds), "--wind", "0:8",
+            "--wind-dir-deg", "0:360", "--turbulence", ",".join(LEVELS), "--out", str(out), "--workers", "2",
+            "--quiet", *extra]
+
+
+def _lines(path: Path) -> int:
+    try:
+        return max(0, path.read_text().count("\n") - 1)
+    except FileNotFoundError:
+        return 0
+
+
+def cli_figures(out: Path, n_seeds: int) -> list[dict]:
+    n = n_seeds * len(LEVELS)
+    whole, cut = out / "whole", out / "cut"
+    t0 = time.perf_counter()
+    subprocess.run(_sweep_cmd(whole, n_seeds, "--force"), check=True)
+    t_whole = time.perf_counter() - t0
+    print(f"  mavplan sweep uninterrupted: {t_whole:.1f} s (plan, cluster, flights, pictures)")
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(_sweep_cmd(cut, n_seeds, "--force", "--no-plots"))
+    while proc.poll() is None and _lines(cut / "flights.csv") < 0.4 * n:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    rc = proc.wait(timeout=120)
+    kept = _lines(cut / "flights.csv")
+    subprocess.run(_sweep_cmd(cut, n_seeds, "--resume"), check=True)
+    t_cut = time.perf_counter() - t0
+    same_rows = (whole / "flights.csv").read_bytes() == (cut / "flights.csv").read_bytes()
+    same_table = (whole / "table.txt").read_bytes() == (cut / "table.txt").read_bytes()
+    print(f"  interrupted (exit {rc}) with {kept} of {n} flights kept, resumed: {t_cut:.1f} s in all; "
+          f"flights.csv identical: {same_rows}; table identical: {same_table}")
+    print()
+    print((whole / "table.txt").read_text())
+    return [
+        {"run": "cli_uninterrupted", "workers": 2, "flights": n, "wall_s": round(t_whole, 2), "flights_per_s_per_worker": ""},
+        {"run": "cli_interrupted_resumed", "workers": 2, "flights": n, "wall_s": round(t_cut, 2),
+         "flights_per_s_per_worker": f"kept {kept}; rows identical {int(same_rows)}; table identical {int(same_table)}"},
+    ]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--flights", type=int, default=1000, help="about this many flights (default 1000)")
+    ap.add_argument("--out", default="/tmp/sweep-bench", help="folder for the sweeps and timings.csv")
+    ap.add_argument("--skip-cli", action="store_true", help="only the engine figures")
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    n_seeds = max(1, math.ceil(args.flights / len(LEVELS)))
+    print(f"{os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f} at the start")
+    rows = engine_figures(n_seeds)
+    if not args.skip_cli:
+        rows += cli_figures(out, n_seeds)
+    print(f"load average {os.getloadavg()[0]:.1f} at the end")
+    with open(out / "timings.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    print(f"timings: {out / 'timings.csv'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
