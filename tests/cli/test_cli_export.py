@@ -33,10 +33,11 @@ def _run(capsys, *argv):
 
 def test_export_writes_all_four_files(tmp_path, plan_file, capsys):
     outs = {k: tmp_path / f"m.{k}" for k in ("waypoints", "plan", "geojson", "parm")}
-    code, err = _run(capsys, "export", plan_file, "--waypoints", outs["waypoints"], "--plan", outs["plan"],
-                     "--geojson", outs["geojson"], "--params", outs["parm"])
-    assert code == 0, err
-    assert "mission of" in err
+    code = main([str(a) for a in ("export", plan_file, "--waypoints", outs["waypoints"], "--plan", outs["plan"],
+                                  "--geojson", outs["geojson"], "--params", outs["parm"])])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert "mission of" in captured.out and "mission of" not in captured.err  # the result on stdout
     w = read_mission(outs["waypoints"])
     p = read_mission(outs["plan"])
     no_yaw = [dataclasses.replace(it, param4=0.0) for it in p.items]  # .plan: an unset yaw is QGC's null

@@ -164,8 +164,9 @@ def test_plan_writes_into_a_new_folder_and_prints_its_result_on_stdout(tmp_path,
     code, out, err = run(capsys, ["plan", str(MISSIONS / "paper-3.toml"), "--json", str(js), "--waypoints", str(wp)])
     assert code == 0, err
     assert js.is_file() and wp.read_text().startswith("QGC WPL 110\n")
-    assert out.startswith("paper-3: optimal, objective") and out.count("\n") == 1  # the result: stdout
-    assert "incumbent" in err and "wrote" in err and "paper-3: optimal" not in err  # progress and notes: stderr
+    plan_line, mission_line = out.splitlines()  # the results: stdout
+    assert plan_line.startswith("paper-3: optimal, objective") and "mission of" in mission_line
+    assert "incumbent" in err and "wrote" in err and "optimal" not in err and "mission of" not in err  # progress
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["p3.json", "p3.waypoints"]
 
 
