@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from mavplan.link import ardupilot_storage as aps
-from mavplan.mission.items import FRAME_CANONICAL, MissionItem
+from mavplan.mission.items import FRAME_CANONICAL, MissionItem, f32
 
 ALT_TOLERANCE_M = 0.01
 Rules = Callable[[MissionItem], MissionItem]
@@ -40,7 +40,7 @@ def ardupilot_expected(item: MissionItem) -> MissionItem:
 
 def _f32(x: float) -> float:
     try:
-        return struct.unpack("<f", struct.pack("<f", x))[0]
+        return f32(x)  # the one float32 packing (mavplan.mission.items)
     except (OverflowError, struct.error):
         return x
 

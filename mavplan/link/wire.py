@@ -6,10 +6,10 @@ from __future__ import annotations
 import math
 
 from mavplan.errors import InputError
-from mavplan.mission.items import MissionItem
+from mavplan.mission.items import FLOAT32_MAX as _FLOAT32_MAX
+from mavplan.mission.items import INT32_MAX, MissionItem
 
-_INT32 = (-(1 << 31), (1 << 31) - 1)
-_FLOAT32_MAX = 3.4028234663852886e38
+_INT32 = (-INT32_MAX - 1, INT32_MAX)
 
 
 def _valid_frames() -> frozenset[int]:
