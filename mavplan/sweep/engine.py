@@ -119,6 +119,10 @@ class Progress:
         self.t0 = time.perf_counter()
         self._last = 0.0
 
+    def restart(self) -> None:
+        """Count the rate from now (after a cluster has started)."""
+        self.t0 = time.perf_counter()
+
     def update(self, results: list[Any]) -> None:
         self.done += len(results)
         self.failed += sum(1 for r in results if isinstance(r, ValidationReport) and not r.passed)
@@ -180,14 +184,14 @@ def _run(job: Callable[..., list[Any]], tasks: Sequence[Any], *, workers: int | 
             for i, b in enumerate(batches):
                 finished(i, job(b, **kw))
         else:
-            _on_dask(job, batches, kw, n_workers, scheduler, finished)
+            _on_dask(job, batches, kw, n_workers, scheduler, finished, bar.restart)
     finally:
         bar.close()
     return [r for res in results for r in (res or [])]
 
 
 def _on_dask(job: Callable[..., list[Any]], batches: list[list[Any]], kw: dict[str, Any], n_workers: int,
-             scheduler: str | None, finished: Callable[[int, list[Any]], None]) -> None:
+             scheduler: str | None, finished: Callable[[int, list[Any]], None], ready: Callable[[], None]) -> None:
     # dask.distributed is imported here, not at the top: `import mavplan` (and every other command) stays light.
     import logging
 
@@ -204,6 +208,7 @@ def _on_dask(job: Callable[..., list[Any]], batches: list[list[Any]], kw: dict[s
                 client = Client(scheduler, timeout="10s")
             except (OSError, TimeoutError) as exc:
                 raise InputError(f"--scheduler {scheduler}: no Dask scheduler answers there ({exc})") from None
+        ready()
         try:
             futures = client.map(job, batches, **kw, retries=RETRIES, pure=False)
             index = {f.key: i for i, f in enumerate(futures)}

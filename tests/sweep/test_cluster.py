@@ -91,3 +91,38 @@ def test_an_address_where_no_scheduler_answers_is_one_line(tmp_path, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "no Dask scheduler answers" in err and err.count("\n") == 1
+
+
+def test_a_killed_workers_flights_are_flown_again(cluster):
+    """SIGKILL the worker process after the first batch: its nanny starts a new one, the scheduler gives the lost
+    batches to it, and every flight comes back, identical to the serial loop's."""
+    import signal
+
+    from distributed import Client
+
+    from conftest import _paper
+    from mavplan.mission.build import build_mission
+    from mavplan.sweep.draws import Range, weather_grid
+    from mavplan.sweep.engine import FlightTask, fly_many
+
+    scenario, traj = _paper(2)
+    mission = build_mission(scenario, traj)
+    tasks = [FlightTask("paper-2", scenario, mission, mission.params, w)
+             for w in weather_grid(range(4), ("light",), Range(0.0, 6.0), Range(0.0, 360.0))]
+    with Client(cluster, timeout="20s") as client:
+        pids = list(client.run(os.getpid).values())
+    assert len(pids) == 1
+    killed: list[int] = []
+
+    def kill_once(pairs):
+        if not killed:
+            os.kill(pids[0], signal.SIGKILL)
+            killed.append(pids[0])
+
+    remote = fly_many(tasks, scheduler=cluster, batch_size=1, on_batch=kill_once)
+    assert killed
+    with Client(cluster, timeout="20s") as client:
+        assert list(client.run(os.getpid).values()) != pids       # a new worker process flew the rest
+    serial = fly_many(tasks, scheduler="serial")
+    assert [(r.seed, r.min_clearance_m, r.goal_miss_m) for r in remote] == \
+           [(r.seed, r.min_clearance_m, r.goal_miss_m) for r in serial]
