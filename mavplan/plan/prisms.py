@@ -25,6 +25,8 @@ from typing import Callable
 
 import numpy as np
 from scipy import sparse
+from shapely.geometry import Polygon
+from shapely.geometry import box as shapely_box
 
 from mavplan.core.obstacles import label, plan_problems
 from mavplan.core.scenario import Box, Scenario
@@ -37,6 +39,9 @@ from mavplan.plan.layout import FACES
 
 MAX_LAZY_ROUNDS = solve.MAX_LAZY_ROUNDS
 WARM_FRACTION = 0.25
+"""Share of the time limit the first plan (around boxes that hold the pieces, by the exact box search) may take."""
+BOUND_FRACTION = 0.15
+"""Share of the time limit the lower bound (the box search on boxes inside the pieces) may take."""
 """Share of the time limit the first plan (around boxes that hold the pieces, by the exact box search) may take."""
 
 
@@ -159,6 +164,64 @@ def arrival_bound_row(scenario: Scenario, model: milp.Model) -> milp.Model:
                    row_hi=np.append(model.row_hi, np.inf))
 
 
+def _inner_box(piece: Prism, d: float) -> Box | None:
+    """An axis-aligned box inside ``piece`` grown by ``d`` (the bounding box scaled about the centroid until it
+    fits, by bisection), with no margin of its own; None when it is thinner than a millimetre."""
+    grown = Polygon(piece.xy_m).buffer(d, join_style="mitre", mitre_limit=1e3) if d > 0 else Polygon(piece.xy_m)
+    cx, cy = grown.centroid.x, grown.centroid.y
+    x0, y0, x1, y1 = grown.bounds
+    hx, hy = max(cx - x0, x1 - cx), max(cy - y0, y1 - cy)
+    lo, hi = 0.0, 1.0
+    for _ in range(25):
+        s = 0.5 * (lo + hi)
+        if grown.contains(shapely_box(cx - s * hx, cy - s * hy, cx + s * hx, cy + s * hy)):
+            lo = s
+        else:
+            hi = s
+    if lo * min(hx, hy) < 5e-4:
+        return None
+    return Box((cx - lo * hx, cy - lo * hy, piece.z_min_m - d), (cx + lo * hx, cy + lo * hy, piece.z_max_m + d),
+               piece.name, 0.0)
+
+
+def lower_bound(scenario: Scenario, time_limit_s: float) -> float:
+    """A lower bound on every safe plan's cost, from the exact box search of a *relaxation*: each grown piece
+    replaced by an axis-aligned box inside it (every safe plan keeps its steps out of those).  The search's
+    bound proved without inter-sample rules is used; 0 when it finds nothing."""
+    d = scenario.planner.safety_margin_m
+    inner = [b for solid in scenario.solids for p in solid.pieces if (b := _inner_box(p, d)) is not None]
+    info: dict = {}
+    try:
+        relaxed = solve.plan(replace(scenario, obstacles=tuple(scenario.obstacles) + tuple(inner), solids=()),
+                             time_limit_s=time_limit_s, quiet=True, stats=info.update)
+    except MavplanError:
+        return free_bound(scenario, time_limit_s)
+    if info.get("lazy_rounds"):  # optimal under rules between the steps: only the obstacle-free bound is sure
+        return free_bound(scenario, time_limit_s)
+    return max(0.0, relaxed.objective * (1.0 - min(max(relaxed.mip_gap, 0.0), 1.0)))
+
+
+def free_bound(scenario: Scenario, time_limit_s: float) -> float:
+    """A lower bound on every plan's cost: the proved bound of the same problem without any obstacle; 0 when the
+    search does not finish."""
+    try:
+        free = solve.plan(replace(scenario, obstacles=(), solids=()), time_limit_s=time_limit_s, quiet=True)
+    except MavplanError:
+        return 0.0
+    return max(0.0, free.objective * (1.0 - min(max(free.mip_gap, 0.0), 1.0)))
+
+
+def cost_row(model: milp.Model, lower: float) -> milp.Model:
+    """``model`` plus the row Σ|a| >= ``lower`` (valid when ``lower`` bounds every plan's cost)."""
+    lay = model.layout
+    n = lay.n_steps
+    cols = [lay.acc_pos(k, i) for k in range(n) for i in range(3)] + \
+        [lay.acc_neg(k, i) for k in range(n) for i in range(3)]
+    row = sparse.csr_matrix(([1.0] * len(cols), ([0] * len(cols), cols)), shape=(1, model.A.shape[1]))
+    return replace(model, A=sparse.vstack([model.A, row]).tocsr(), row_lo=np.append(model.row_lo, lower),
+                   row_hi=np.append(model.row_hi, np.inf))
+
+
 def box_plan(scenario: Scenario, time_limit_s: float) -> Trajectory | None:
     """A quick safe plan: every piece replaced by the box around it grown by the margin (the search of
     ``mavplan.plan.search``, which is fast on boxes).  The grown box holds the grown piece and the box it
@@ -210,6 +273,7 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
     info: dict = {"formulation": "mavplan", "method": "HiGHS MILP (prisms)", "n_steps": scenario.planner.n_steps,
                   "lazy_rounds": 0}
     last = ""
+    lower = lower_bound(scenario, BOUND_FRACTION * time_limit_s)
     warm = box_plan(scenario, WARM_FRACTION * time_limit_s)
     if warm is not None:
         info["first_feasible_s"] = time.monotonic() - t0
@@ -223,7 +287,7 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
             model = milp.build(scenario, "mavplan", arrival_steps=steps, intersample=frozenset(box_cuts),
                                arc_cuts=frozenset(arc_cuts))
             model, faces_of = add_solids(scenario, model, frozenset(solid_cuts))
-            model = arrival_bound_row(scenario, model)
+            model = cost_row(arrival_bound_row(scenario, model), lower)
         except ValueError as exc:
             if box_cuts or solid_cuts:
                 raise UnsafePlanError(f"{scenario.name}: no plan keeps both ends of the cut steps beyond one face "
@@ -234,7 +298,7 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
         started = time.monotonic()
         x0 = None if warm is None else start_vector(scenario, model, faces_of, warm)
         res = solve.run_highs(model, remaining, progress, start=x0)
-        bound = max(res.bound, 0.0) if np.isfinite(res.bound) else 0.0
+        bound = max(res.bound if np.isfinite(res.bound) else 0.0, lower)
         if _round == 0:
             bound0 = bound
         if res.first_feasible_s is not None and info.get("first_feasible_s") is None:
