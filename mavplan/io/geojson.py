@@ -1,13 +1,16 @@
-"""GeoJSON (RFC 7946): the planned path, the mission's legs, its waypoints and the obstacles, for
-geojson.io or QGIS.  Coordinates are [lon, lat, alt AMSL]; heights in the properties are metres above home."""
+"""GeoJSON (RFC 7946): the planned path, the mission's legs, its waypoints and the obstacles (boxes,
+polygon prisms, cylinders as 32-gons), for geojson.io or QGIS.  Coordinates are [lon, lat, alt AMSL]; heights in the properties are metres above home."""
 
 from __future__ import annotations
 
 import json
 from typing import Any
 
+import numpy as np
+
 from mavplan.core.geodesy import enu_to_geodetic
 from mavplan.core.scenario import Origin
+from mavplan.core.shapes import Cylinder
 from mavplan.mission import items as mi
 from mavplan.mission.enu import mission_enu, positional_items
 
@@ -53,6 +56,22 @@ def write_geojson(mission: mi.Mission, scenario: Any = None, traj: Any = None) -
                          "properties": {"kind": "obstacle", "index": i, "name": box.name, "bottom_m": z0,
                                         "top_m": z1, "height_m": z1 - max(z0, 0.0),
                                         "top_amsl_m": origin.alt_amsl_m + z1,
-                                        "safety_margin_m": scenario.planner.safety_margin_m},
+                                        "safety_margin_m": scenario.margin_of(i)},
                          "geometry": {"type": "Polygon", "coordinates": [ring]}})
+    for i, solid in enumerate(scenario.solids if scenario is not None else ()):
+        if isinstance(solid, Cylinder):
+            cx, cy = solid.center_m
+            angles = np.linspace(0.0, 2 * np.pi, 33)
+            rings = [[[cx + solid.radius_m * np.cos(a), cy + solid.radius_m * np.sin(a)] for a in angles]]
+        else:
+            rings = [list(solid.outline_m) + [solid.outline_m[0]]] + [list(h) + [h[0]] for h in solid.holes_m]
+        z0, z1 = solid.z_min_m, solid.z_max_m
+        features.append({"type": "Feature",
+                         "properties": {"kind": "obstacle", "index": len(scenario.obstacles) + i, "name": solid.name,
+                                        "shape": "cylinder" if isinstance(solid, Cylinder) else "polygon",
+                                        "bottom_m": z0, "top_m": z1, "height_m": z1 - max(z0, 0.0),
+                                        "top_amsl_m": origin.alt_amsl_m + z1,
+                                        "safety_margin_m": scenario.planner.safety_margin_m},
+                         "geometry": {"type": "Polygon", "coordinates": [
+                             [c[:2] for c in coords([[x, y, 0.0] for x, y in ring])] for ring in rings]}})
     return json.dumps({"type": "FeatureCollection", "features": features}, indent=1, allow_nan=False) + "\n"

@@ -37,3 +37,27 @@ def test_geojson_has_path_waypoints_and_obstacles_with_heights():
     assert len(path["geometry"]["coordinates"]) == traj.arrival_step + 1
 
 
+
+
+def test_geojson_draws_polygon_and_cylinder_obstacles():
+    import dataclasses
+
+    from mavplan.core.geodesy import geodetic_to_enu
+    from mavplan.core.shapes import cylinder, polygon_prism
+
+    scenario, traj = swerve()
+    tower = cylinder((150.0, 60.0), 12.0, 0.0, 40.0, name="tower")
+    hall = polygon_prism([(-50.0, 60.0), (-20.0, 60.0), (-20.0, 90.0), (-50.0, 90.0)], 0.0, 25.0, name="hall")
+    scenario = dataclasses.replace(scenario, solids=(tower, hall))
+    doc = json.loads(write_geojson(build_mission(scenario, traj), scenario, traj))
+    obstacles = {f["properties"]["name"]: f for f in doc["features"] if f["properties"]["kind"] == "obstacle"}
+    assert obstacles["tower"]["properties"]["shape"] == "cylinder" and obstacles["tower"]["properties"]["top_m"] == 40
+    assert obstacles["hall"]["properties"]["shape"] == "polygon" and obstacles["hall"]["properties"]["height_m"] == 25
+    ring = obstacles["tower"]["geometry"]["coordinates"][0]
+    assert ring[0] == ring[-1] and len(ring) == 33
+    lon, lat = zip(*ring)
+    enu = geodetic_to_enu(scenario.origin, list(lat), list(lon), [scenario.origin.alt_amsl_m] * len(lat))
+    radius = ((enu[:, 0] - 150.0) ** 2 + (enu[:, 1] - 60.0) ** 2) ** 0.5
+    assert radius == pytest.approx(12.0, abs=0.01)  # the footprint is where the scenario puts it
+    hall_ring = obstacles["hall"]["geometry"]["coordinates"][0]
+    assert len(hall_ring) == 5 and hall_ring[0] == hall_ring[-1]
