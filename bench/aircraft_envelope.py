@@ -14,12 +14,11 @@ import sys
 import time
 from dataclasses import asdict
 
+from mavplan.core.aircraft import AIRCRAFT
+from mavplan.flight.jsbsim_model import CLIMB_RESERVE, STALL_MARGIN, THROTTLE_RESERVE, TURN_STALL_MARGIN, measure_envelope
+
 
 def main() -> int:
-    from mavplan.core.aircraft import AIRCRAFT
-    from mavplan.flight.jsbsim_model import (CLIMB_RESERVE, STALL_MARGIN, THROTTLE_RESERVE, TURN_STALL_MARGIN,
-                                             measure_envelope)
-
     t0 = time.perf_counter()
     m = measure_envelope()
     wall = time.perf_counter() - t0

@@ -29,7 +29,7 @@ import numpy as np
 from mavplan.core.clearance import first_crossing, solid_signed_distance
 from mavplan.core.geometry import points_signed_distance, segment_intersects_box
 from mavplan.core.scenario import Scenario
-from mavplan.flight.fly import FlightLog, fly_mission
+from mavplan.flight.fly import EndReason, FlightLog, fly_mission
 from mavplan.flight.jsbsim_model import G, STALL_SPEED_M_S
 from mavplan.flight.params import ParamPairs
 from mavplan.flight.turbulence import Turbulence
@@ -91,7 +91,7 @@ class ValidationReport:
     warnings: tuple[str, ...]
     acc_within_tolerance: bool
     scenario: str
-    end_reason: str
+    end_reason: EndReason
     obstacles: tuple[ObstacleClearance, ...]
     min_clearance_m: float
     safety_margin_m: float
@@ -111,7 +111,7 @@ class ValidationReport:
     real_time_factor: float
     sample_rate_hz: float
     wind_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    turbulence: str = "none"
+    turbulence: Turbulence = "none"
     seed: int = 0
     acc_judged: bool = True
     acc_warn_only: bool = False

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ import pytest
 from mavplan.flight.fly import FlightLog
 from mavplan.flight.params import ArduPlaneParams
 from mavplan.core.scenario import scenario_from_dict
-from mavplan.validate import path_accelerations, validate_flight
+from mavplan.validate import fly_and_judge, path_accelerations, validate_flight
 
 
 def scenario(boxes=(((40.0, -10.0, 0.0), (60.0, 10.0, 30.0)),), goal=(100.0, 0.0, 20.0), margin=2.0):
@@ -185,10 +186,6 @@ def test_the_scenario_envelope_is_judged_in_calm_air_only():
 
 
 def test_report_arrays_are_read_only_and_fly_and_judge_pickles():
-    import pickle
-
-    from mavplan.validate import fly_and_judge
-
     r = validate_flight(scenario(goal=(100.0, 0.0, 31.0)), log_of(line((0, 0, 31), (100, 0, 31))))
     for arr in (r.t_s, r.clearance_m, r.acc_m_s2):
         with pytest.raises(ValueError):

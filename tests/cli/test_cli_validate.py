@@ -14,6 +14,7 @@ from mavplan.mission.options import MissionOptions
 
 from flight.test_flight import mission as straight_mission  # noqa: E402  (tests/ is on sys.path under pytest)
 from flight.test_flight import scenario as flight_scenario
+from conftest import MISSIONS  # noqa: E402
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
 
@@ -146,8 +147,6 @@ def test_refusals_come_before_flying(tmp_path, capsys):
 
 
 def test_scenario_file_is_planned_then_flown(tmp_path, capsys):
-    from conftest import MISSIONS
-
     report = tmp_path / "r.json"
     rc = main(["validate", str(MISSIONS / "paper-2.toml"), "--report", str(report), "--quiet"])
     out, err = capsys.readouterr()

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+from dataclasses import asdict
 
 import pytest
 
+from mavplan.core.aircraft import AIRCRAFT
 from mavplan.errors import EnvelopeError
-from mavplan.flight.jsbsim_model import FT, STALL_SPEED_M_S, aircraft_root, load_model, trim
+from mavplan.flight.jsbsim_model import FT, STALL_SPEED_M_S, aircraft_root, load_model, measure_envelope, trim
 
 pytestmark = pytest.mark.sim
 
@@ -77,11 +79,6 @@ def test_model_files_ship_with_the_package():
 @pytest.mark.slow
 def test_the_bundled_envelope_table_is_what_the_model_measures():
     """core.aircraft's table (what `aircraft = "mpuav"` plans with) equals a fresh measurement from trims."""
-    from dataclasses import asdict
-
-    from mavplan.core.aircraft import AIRCRAFT
-    from mavplan.flight.jsbsim_model import measure_envelope
-
     m = measure_envelope()
     assert asdict(m.envelope) == asdict(AIRCRAFT["mpuav"])
     assert STALL_SPEED_M_S <= m.stall_speed_m_s < m.envelope.airspeed_min_m_s / 1.25
