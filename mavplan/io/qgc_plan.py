@@ -333,7 +333,8 @@ def read_qgc_plan(path: str | Path, autopilot: str | None = None) -> QgcPlan:
         raise InputError(f"{src}: mission.plannedHomePosition: lat/lon 0,0 is the autopilots' 'no position'")
     if autopilot is None:
         fw = m.get("firmwareType")
-        autopilot = {3: "ardupilot", 12: "px4"}.get(fw, "ardupilot") if isinstance(fw, int) else "ardupilot"
+        by_number = {n: name for name, n in FIRMWARE_TYPE.items()}
+        autopilot = by_number.get(fw, "ardupilot") if isinstance(fw, int) else "ardupilot"
     check_autopilot(autopilot)
     rows: list[mi.MissionItem] = []
     if has_home_row(autopilot):

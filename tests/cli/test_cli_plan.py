@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from mavplan.cli import main
+from mavplan.io.qgc_plan import qgc_problems
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 PAPER1 = (MISSIONS / "paper-1.toml").read_text(encoding="utf-8")
@@ -160,14 +161,16 @@ def test_a_mission_that_cannot_be_built_leaves_no_plan_or_picture(tmp_path, caps
 
 
 def test_plan_writes_into_a_new_folder_and_prints_its_result_on_stdout(tmp_path, capsys):
-    js, wp = tmp_path / "out" / "p3.json", tmp_path / "out" / "p3.waypoints"
-    code, out, err = run(capsys, ["plan", str(MISSIONS / "paper-3.toml"), "--json", str(js), "--waypoints", str(wp)])
+    js, wp, qgc = (tmp_path / "out" / f"p3.{ext}" for ext in ("json", "waypoints", "plan"))
+    code, out, err = run(capsys, ["plan", str(MISSIONS / "paper-3.toml"), "--json", str(js), "--waypoints", str(wp),
+                                  "--plan", str(qgc), "--fence"])
     assert code == 0, err
-    assert js.is_file() and wp.read_text().startswith("QGC WPL 110\n")
+    assert js.is_file() and wp.read_text().startswith("QGC WPL 110\n0\t1\t0\t16\t")  # Mission Planner's home row
+    assert qgc_problems(json.loads(qgc.read_text())) == []  # QGroundControl's loaders accept it
     plan_line, mission_line = out.splitlines()  # the results: stdout
     assert plan_line.startswith("paper-3: optimal, objective") and "mission of" in mission_line
     assert "incumbent" in err and "wrote" in err and "optimal" not in err and "mission of" not in err  # progress
-    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["p3.json", "p3.waypoints"]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["p3.json", "p3.plan", "p3.waypoints"]
 
 
 def test_a_file_created_during_the_solve_stops_every_output(tmp_path, capsys, monkeypatch):
