@@ -67,18 +67,19 @@ def run(args: argparse.Namespace) -> int:
     say = (lambda _m: None) if args.quiet else (lambda m: print(f"mavplan: {m}", file=sys.stderr, flush=True))
     config = replace(FakeVehicleConfig(), system_id=args.system_id, signing_key=key, params=dict(ARDUPLANE_PARAMS))
     signal.signal(signal.SIGTERM, _stop_on_sigterm)
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # also when started with SIGINT ignored (`cmd &`)
     vehicle = FakeVehicle(open_transport(side), config, url=args.listen)
-    counts = (0, 0)
+    uploads = 0
     try:
         vehicle.start()
         say(f"fake ArduPlane (system {args.system_id}, component 1{', signing required' if key else ''}) for a "
             f"ground station on {args.listen} ({side} here), {len(config.params)} parameters; Ctrl-C stops it")
         while True:
             time.sleep(0.2)
-            now = (vehicle.uploads_completed, len(vehicle.stored()) - 1)
-            if now != counts:
-                counts = now
-                say(f"upload {now[0]} complete: the vehicle holds home + {now[1]} mission items")
+            if vehicle.uploads_completed != uploads:
+                uploads = vehicle.uploads_completed
+                say(f"upload {uploads} complete: the vehicle holds home + {len(vehicle.stored()) - 1} mission items"
+                    f"{f' and {len(vehicle.fence)} fence items' if vehicle.fence else ''}")
     except KeyboardInterrupt:
         say("fake vehicle stopped")
     finally:
