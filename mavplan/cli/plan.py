@@ -13,6 +13,7 @@ from mavplan.errors import InputError
 from mavplan.io.obstacles_file import load_obstacles
 from mavplan.plan import solve
 from mavplan.plot.plan_plot import image_format, plot_plan
+from mavplan.sweep import options as validate_options
 from mavplan.sweep import until_safe
 
 
@@ -34,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "exclusion zones are obstacles (default: the scenario's planner.ceiling_z_m)")
     export.add_mission_arguments(p)
     upload.add_upload_arguments(p)
-    until_safe.add_validate_arguments(p)
+    validate_options.add_validate_arguments(p)
     p.set_defaults(func=run)
 
 

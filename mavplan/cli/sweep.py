@@ -10,7 +10,6 @@ Exit 0, or 8 (ValidationFailed) when ``--max-p-enter`` is given and a scenario/l
 from __future__ import annotations
 
 import argparse
-import sys
 
 
 def register(sub: argparse._SubParsersAction) -> None:

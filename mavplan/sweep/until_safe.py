@@ -26,14 +26,9 @@ from mavplan.mission.items import Mission
 from mavplan.plan.solve import plan
 from mavplan.sweep.draws import LEVELS, WIND_MAX_M_S, Range, Weather, draw_weather
 from mavplan.sweep.engine import FlightError, FlightTask, fly_many
+from mavplan.sweep.options import FLOOR_M, GROWTH_STEP_M, ROUNDS
 from mavplan.validate import ValidationReport
 
-FLOOR_M = 0.5
-"""Default least clearance every validation flight must keep to every real box (metres)."""
-ROUNDS = 8
-"""Default number of plan-and-fly rounds."""
-GROWTH_STEP_M = 0.1
-"""A margin grows by the excursion below the floor rounded up to this step (at least one step)."""
 
 
 @dataclass(frozen=True)
@@ -77,8 +72,8 @@ def _describe(w: Weather) -> str:
 
 def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajectory], Mission], *,
                     wind_m_s: float = 5.0, turbulence: str = "moderate", seeds: int = 20, floor_m: float = FLOOR_M,
-                    max_rounds: int = ROUNDS, time_limit_s: float = 60.0, workers: int | None = None,
-                    scheduler: str | None = None, quiet: bool = False) -> SafeResult:
+                    max_rounds: int = ROUNDS, time_limit_s: float = 60.0, formulation: str = "mavplan",
+                    workers: int | None = None, scheduler: str | None = None, quiet: bool = False) -> SafeResult:
     """Plan, build the mission, fly it calm and on ``seeds`` draws; grow margins until every flight is clear."""
     if not (math.isfinite(wind_m_s) and 0 <= wind_m_s <= WIND_MAX_M_S):
         raise InputError(f"--wind must be within 0–{WIND_MAX_M_S:g} m/s, got {wind_m_s}")
@@ -97,7 +92,7 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
     for k in range(1, max_rounds + 1):
         margins = tuple(current.margin_of(b) for b in range(len(current.obstacles)))
         try:
-            traj = plan(current, time_limit_s=time_limit_s, quiet=True)
+            traj = plan(current, time_limit_s=time_limit_s, formulation=formulation, quiet=True)
             mission = make_mission(current, traj)
         except MavplanError as exc:
             if k == 1:   # the scenario as given: its own error (infeasible, bad option, ...)
@@ -147,34 +142,13 @@ def _margins_text(names: list[str], margins: tuple[float, ...]) -> str:
     return ", ".join(f"{n} {m:.2f} m" for n, m in zip(names, margins))
 
 
-def add_validate_arguments(p: argparse.ArgumentParser) -> None:
-    """The ``--validate`` options of ``mavplan plan``."""
-    g = p.add_argument_group("plan until flown-safe (--validate)")
-    g.add_argument("--validate", action="store_true",
-                   help="before writing anything, fly the mission calm and on --seeds draws; grow the margin of "
-                   "any box a flight comes closer to than --clearance-floor-m and solve again; exit 8 if none passes")
-    g.add_argument("--wind", type=float, default=5.0, metavar="M_S",
-                   help="wind speed of the validation draws, from a direction drawn per seed (default 5)")
-    g.add_argument("--turbulence", choices=list(LEVELS), default="moderate",
-                   help="Dryden turbulence of the validation draws (default moderate)")
-    g.add_argument("--seeds", type=int, default=20, metavar="N", help="validation draws besides the calm flight "
-                   "(seeds 0..N-1; default 20)")
-    g.add_argument("--clearance-floor-m", type=float, default=FLOOR_M, metavar="M",
-                   help=f"least clearance every validation flight must keep to every real box (default {FLOOR_M:g})")
-    g.add_argument("--validate-rounds", type=int, default=ROUNDS, metavar="N",
-                   help=f"plan-and-fly rounds before giving up (default {ROUNDS})")
-    g.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="local worker processes for the validation flights (default one per core)")
-    g.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="fly the validation flights on an existing Dask cluster (tcp://HOST:8786), or 'serial'")
-
-
 def from_args(args: argparse.Namespace, scenario: Scenario,
               make_mission: Callable[[Scenario, Trajectory], Mission]) -> SafeResult:
     """``plan_until_safe`` with the command line's options; prints the final margins and the worst flight."""
     res = plan_until_safe(scenario, make_mission, wind_m_s=args.wind, turbulence=args.turbulence, seeds=args.seeds,
                           floor_m=args.clearance_floor_m, max_rounds=args.validate_rounds,
-                          time_limit_s=args.time_limit, workers=args.workers, scheduler=args.scheduler,
+                          time_limit_s=args.time_limit, formulation=getattr(args, "formulation", "mavplan"),
+                          workers=args.workers, scheduler=args.scheduler,
                           quiet=args.quiet)
     if not args.quiet:
         last = res.rounds[-1]
