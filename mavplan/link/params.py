@@ -88,19 +88,24 @@ def _collect(link: VehicleLink, wanted: set[str], got: dict[str, float], wait_s:
                 deadline = time.monotonic() + wait_s
 
 
+READ_BATCH = 8
+"""PARAM_REQUEST_READs in flight at once: ArduPilot queues at most 20 (``param_requests(20)``, GCS_Param.cpp)."""
+
+
 def read_onboard(link: VehicleLink, names: tuple[str, ...], timeouts: Timeouts = Timeouts(),
                  rounds: int = 2) -> dict[str, float | None]:
     """The vehicle's value of each name (None: no answer in ``rounds`` rounds of PARAM_REQUEST_READ)."""
     got: dict[str, float] = {}
-    wanted = set(names)
     for _ in range(max(1, rounds)):
         missing = [n for n in names if n not in got]
         if not missing:
             break
-        for name in missing:
-            link.send(link.mav.param_request_read_encode(link.target_system, link.target_component,
-                                                         name.encode("ascii"), -1))
-        _collect(link, wanted, got, timeouts.default_s)
+        for k in range(0, len(missing), READ_BATCH):
+            batch = missing[k:k + READ_BATCH]
+            for name in batch:
+                link.send(link.mav.param_request_read_encode(link.target_system, link.target_component,
+                                                             name.encode("ascii"), -1))
+            _collect(link, set(batch), got, timeouts.default_s)
     return {n: got.get(n) for n in names}
 
 
