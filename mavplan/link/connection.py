@@ -228,6 +228,12 @@ class VehicleLink:
     def close(self) -> None:
         self.conn.close()
 
+    def __enter__(self) -> "VehicleLink":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
 
 def prove_signing_session(link: VehicleLink, timeout_s: float, resend_s: float = 1.0) -> SigningSession:
     """Challenge the target with a signed TIMESYNC (random ts1) and bind ``link`` to the stream that answers.
