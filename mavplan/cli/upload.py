@@ -75,7 +75,8 @@ def add_link_arguments(p: argparse.ArgumentParser, set_params: bool = True) -> N
                    help="the autopilot's MAVLink component id (default: that of the first autopilot heartbeat "
                    "of the system, usually 1)")
     g.add_argument("--signing-key", default=None, metavar="KEY",
-                   help="MAVLink 2 signing key: a file (64 hex digits or 32 bytes) or 64 hex digits; never printed")
+                   help="MAVLink 2 signing key: a file (64 hex digits or 32 bytes) or 64 hex digits; never printed. "
+                   "The vehicle must first answer a signed TIMESYNC challenge, and only its answering stream counts")
     g.add_argument("--heartbeat-timeout-s", type=float, default=5.0, metavar="S",
                    help="how long to wait for the autopilot's heartbeat (default 5 s)")
     g.add_argument("--timeout-s", type=float, default=1.5, metavar="S",
@@ -86,8 +87,9 @@ def add_link_arguments(p: argparse.ArgumentParser, set_params: bool = True) -> N
                    help="resends after silence before a transfer fails (default 5)")
     if set_params:
         g.add_argument("--set-params", nargs="?", const="", default=None, metavar="FILE.parm",
-                       help="also set the mission's ArduPilot parameters (or those of FILE.parm) with PARAM_SET "
-                       "and read each back")
+                       help="also set the mission's ArduPilot parameters (its own, those of FILE.parm, or the "
+                       ".parm beside the mission file) with PARAM_SET and read each back; without it they are "
+                       "only compared with the vehicle's, and a warning names those that differ")
 
 
 def _check_link_args(args: argparse.Namespace) -> None:
