@@ -279,6 +279,16 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
         info["first_feasible_s"] = time.monotonic() - t0
         progress.say(f"first plan {warm.objective:.4f}: around the boxes that hold the pieces", force=True)
     bound0 = 0.0  # the bound proved before any inter-sample rule (the rules are not in the user's problem)
+    if warm is not None and warm.objective <= lower * (1 + solve.MIP_REL_GAP) + 1e-9:
+        traj = replace(warm, mip_gap=max(0.0, (warm.objective - lower) / max(warm.objective, 1e-9)),
+                       status="optimal", solve_time_s=time.monotonic() - t0)
+        if verify.verify(scenario, traj).ok:  # the first plan meets the lower bound: proven, no MILP needed
+            progress.say(f"the first plan meets the lower bound {lower:.4f}: optimal", force=True)
+            info.update(objective=traj.objective, gap=traj.mip_gap, status="optimal", solve_time_s=traj.solve_time_s,
+                        proof_s=traj.solve_time_s, method="box search (first plan = lower bound)")
+            if stats is not None:
+                stats(info)
+            return traj
     for _round in range(MAX_LAZY_ROUNDS + 1):
         remaining = deadline - time.monotonic()
         if remaining <= 0:
