@@ -30,7 +30,8 @@ from mavplan.mission.enu import flown_from_mission, mission_enu, positional_item
 from mavplan.mission.fences import build_fence, fence_items
 from mavplan.mission.home import AUTOPILOTS, has_home_row
 from mavplan.mission.items import home_item
-from mavplan.mission.legs import box_label, leg_hit, ring_conflict
+from mavplan.mission.legs import (added_leg_blocker, box_label, grown_pieces, leg_hit, real_solid_hit, ring_conflict,
+                                  ring_solid_hit)
 from mavplan.mission.manoeuvres import default_loiter_radius_m, landing_approach, lead_in, loiter_circle
 from mavplan.mission.options import END_BEHAVIOURS, MissionOptions
 from mavplan.mission.params import ardupilot_params, param_notes
@@ -122,15 +123,15 @@ def _takeoff(scenario: Scenario, o: MissionOptions, sel: Selection, out: _Items)
     start 20 m high or more, coincide with the start point, and a flight begun at the start would then fly
     out to the first lead-in point and back.  PX4 uses the position as the climb's course, so it keeps it.
     """
-    boxes = scenario.inflated_obstacles
     lead, h_to = lead_in(scenario, o)
     climb_top = np.array([0.0, 0.0, h_to])
     corners = [np.zeros(3), climb_top, *lead, sel.points_m[0]]
+    pieces = grown_pieces(scenario)
     for a, b in zip(corners[:-1], corners[1:]):
-        hit = leg_hit(a, b, boxes)
+        hit = added_leg_blocker(scenario, a, b, pieces)
         if hit is not None:
             raise UnsafePlanError(f"the take-off lead-in leg {np.round(a, 1).tolist()} → {np.round(b, 1).tolist()} "
-                                  f"enters {box_label(scenario, hit)} grown by the safety margin; "
+                                  f"enters {hit} grown by the safety margin; "
                                   f"change --lead-in-m or start airborne")
     if has_home_row(o.autopilot):
         out.add(mi.CMD_NAV_TAKEOFF, frame=mi.FRAME_GLOBAL_RELATIVE_ALT_INT, z_alt_m=round(float(h_to), 3),
@@ -164,14 +165,16 @@ def _end(scenario: Scenario, o: MissionOptions, goal: np.ndarray, v_goal: np.nda
         return center, loiter_r
     if o.end == "rtl":
         home_at_goal_height = np.array([0.0, 0.0, goal[2]])
-        box = leg_hit(goal, home_at_goal_height, boxes)
-        if box is not None:
+        pieces = grown_pieces(scenario)
+        hit = added_leg_blocker(scenario, goal, home_at_goal_height, pieces)
+        if hit is not None:
             raise UnsafePlanError(f"RTL from the goal flies straight home at {goal[2]:.1f} m through "
-                                  f"{box_label(scenario, box)} grown by the safety margin; use --end loiter or land")
+                                  f"{hit} grown by the safety margin; use --end loiter or land")
         box = ring_conflict(np.zeros(3), loiter_r, goal[2], boxes, disc=False)
-        if box is not None:
+        hit = box_label(scenario, box) if box is not None else ring_solid_hit(np.zeros(3), loiter_r, goal[2], pieces)
+        if hit is not None:
             raise UnsafePlanError(f"after RTL the loiter of radius {loiter_r:.0f} m about home meets "
-                                  f"{box_label(scenario, box)}; give a smaller --loiter-radius-m or --end land")
+                                  f"{hit}; give a smaller --loiter-radius-m or --end land")
         flown.append(home_at_goal_height)
         out.add(mi.CMD_NAV_RETURN_TO_LAUNCH)
         notes.append(f"RTL returns at the goal's height {goal[2]:.1f} m (RTL_ALTITUDE -1 in the parameter file)")
@@ -246,6 +249,9 @@ def plan_mission(scenario: Scenario, traj: Trajectory, options: MissionOptions =
         if box is not None:
             raise UnsafePlanError(f"mission leg {np.round(a, 2).tolist()} → {np.round(b, 2).tolist()} enters "
                                   f"{box_label(scenario, box)} grown by the safety margin")
+        solid = real_solid_hit(scenario, a, b)
+        if solid is not None:
+            raise UnsafePlanError(f"mission leg {np.round(a, 2).tolist()} → {np.round(b, 2).tolist()} enters {solid}")
     clearance = min((segment_distance(a, b, box) for a, b in zip(flown_m[:-1], flown_m[1:])
                      for box in scenario.obstacles), default=math.inf)
     return MissionBuild(mission=mission, selection=sel, flown_m=flown_m, notes=tuple(notes),

@@ -1,4 +1,11 @@
-"""Legs against boxes: the exact tests every leg of a mission passes, and how messages name a box."""
+"""Legs against obstacles: the exact tests every leg of a mission passes, and how messages name an obstacle.
+
+Boxes (``scenario.obstacles``) are tested with ``leg_hit`` against the boxes grown by their margin.  Polygon
+prisms and cylinders (``scenario.solids``) are tested piece by piece (``grown_pieces``, ``solid_hit``): a
+leg the mission adds must miss every piece grown by the safety margin; a leg between two consecutive planned
+samples (which the planner keeps outside the grown pieces, its segment outside the real shape) must miss the
+real shape (``real_solid_hit``), as ``mavplan.core.obstacles.plan_problems`` requires of the plan itself.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +15,7 @@ import numpy as np
 
 from mavplan.core.geometry import points_distance, segment_intersects_box
 from mavplan.core.scenario import Box, Scenario
+from mavplan.core.shapes import Prism
 
 G_M_S2 = 9.80665
 FACE_TOL_M = 1e-4
@@ -57,3 +65,63 @@ def ring_clearance(center: np.ndarray, r: float, z: float, boxes: tuple[Box, ...
     ang = np.linspace(0.0, 2 * np.pi, 721)
     ring = np.column_stack([center[0] + r * np.cos(ang), center[1] + r * np.sin(ang), np.full_like(ang, z)])
     return min((float(np.min(points_distance(ring, b))) for b in boxes), default=math.inf)
+
+
+def added_leg_blocker(scenario: Scenario, a: np.ndarray, b: np.ndarray,
+                      pieces: tuple[tuple[str, Prism], ...]) -> str | None:
+    """Label of the first obstacle grown by its margin (a box, or a piece of a solid) the leg a→b enters."""
+    k = leg_hit(a, b, scenario.inflated_obstacles)
+    return box_label(scenario, k) if k is not None else solid_hit(a, b, pieces)
+
+
+def grown_pieces(scenario: Scenario) -> tuple[tuple[str, Prism], ...]:
+    """(label, piece grown by the safety margin) for every convex piece of every solid of ``scenario``."""
+    m = scenario.planner.safety_margin_m
+    return tuple((solid_label(scenario, s), piece.inflated(m))
+                 for s, solid in enumerate(scenario.solids) for piece in solid.pieces)
+
+
+def solid_label(scenario: Scenario, s: int) -> str:
+    """``obstacles[i] (name)`` for solid ``s``, numbered after the boxes (as ``mavplan.plan.verify`` does)."""
+    name = scenario.solids[s].name
+    return f"obstacles[{len(scenario.obstacles) + s}]" + (f" ({name})" if name else "")
+
+
+def solid_hit(a: np.ndarray, b: np.ndarray, pieces: tuple[tuple[str, Prism], ...],
+              tol_m: float = FACE_TOL_M) -> str | None:
+    """Label of the first piece (``grown_pieces``) the segment a→b enters (shrunk by ``tol_m``), or None."""
+    lo_ab, hi_ab = np.minimum(a, b), np.maximum(a, b)
+    for name, piece in pieces:
+        lo, hi = piece.bounds_m
+        if np.any(hi_ab <= lo) or np.any(lo_ab >= hi):
+            continue  # bounding boxes apart: cannot meet
+        if piece.segment_intersects(a, b, tol_m=tol_m):
+            return name
+    return None
+
+
+def real_solid_hit(scenario: Scenario, a: np.ndarray, b: np.ndarray) -> str | None:
+    """Label of the first real solid of ``scenario`` the segment a→b passes through, or None."""
+    for s, solid in enumerate(scenario.solids):
+        if solid.segment_intersects(a, b):
+            return solid_label(scenario, s)
+    return None
+
+
+def ring_solid_hit(center: np.ndarray, r: float, z: float, pieces: tuple[tuple[str, Prism], ...],
+                   disc: bool = False, sides: int = 72) -> str | None:
+    """Label of the first piece a horizontal circle (radius r at height z, as a ``sides``-gon circumscribing it;
+    with ``disc`` also its ``sides`` radii) crosses, or None."""
+    if not pieces:
+        return None
+    ang = np.linspace(0.0, 2 * np.pi, sides + 1)
+    big_r = r / math.cos(math.pi / sides)
+    ring = np.column_stack([center[0] + big_r * np.cos(ang), center[1] + big_r * np.sin(ang), np.full_like(ang, z)])
+    legs = list(zip(ring[:-1], ring[1:]))
+    if disc:
+        legs += [(np.array([center[0], center[1], z]), p) for p in ring[:-1]]
+    for a, b in legs:
+        hit = solid_hit(a, b, pieces)
+        if hit is not None:
+            return hit
+    return None

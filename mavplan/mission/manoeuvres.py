@@ -12,7 +12,7 @@ import numpy as np
 
 from mavplan.core.scenario import Scenario
 from mavplan.errors import InputError, UnsafePlanError
-from mavplan.mission.legs import G_M_S2, leg_hit, ring_clearance, ring_conflict
+from mavplan.mission.legs import G_M_S2, added_leg_blocker, grown_pieces, ring_clearance, ring_conflict, ring_solid_hit
 from mavplan.mission.options import MissionOptions
 
 LOITER_BANK_DEG = 30.0
@@ -59,6 +59,7 @@ def lead_in(scenario: Scenario, o: MissionOptions) -> tuple[np.ndarray, float]:
 def loiter_circle(scenario: Scenario, goal: np.ndarray, v_goal: np.ndarray, radius_m: float) -> tuple[np.ndarray, float]:
     """Loiter centre (3,) and signed radius (+ clockwise): a circle through the goal, tangent to the arrival."""
     boxes = scenario.inflated_obstacles
+    pieces = grown_pieces(scenario)
     try:
         u = _horizontal_unit(v_goal, "loiter at the goal")
     except InputError:
@@ -69,11 +70,13 @@ def loiter_circle(scenario: Scenario, goal: np.ndarray, v_goal: np.ndarray, radi
         candidates += [(goal + right * radius_m, radius_m, False), (goal - right * radius_m, -radius_m, False)]
     best = None
     for center, signed, disc in candidates:
-        if ring_conflict(center, radius_m, goal[2], boxes, disc) is None:
+        if ring_conflict(center, radius_m, goal[2], boxes, disc) is None and \
+                ring_solid_hit(center, radius_m, goal[2], pieces) is None:
             clearance = ring_clearance(center, radius_m, goal[2], scenario.obstacles)
             if best is None or clearance > best[2]:
                 best = (center, signed, clearance)
-    if best is None and ring_conflict(goal, radius_m, goal[2], boxes, disc=True) is None:
+    if best is None and ring_conflict(goal, radius_m, goal[2], boxes, disc=True) is None and \
+            ring_solid_hit(goal, radius_m, goal[2], pieces, disc=True) is None:
         best = (goal.copy(), radius_m, 0.0)  # no tangent circle fits: centred on the goal, whose disc is clear
     if best is None:
         raise UnsafePlanError(
@@ -88,7 +91,7 @@ def landing_approach(scenario: Scenario, goal: np.ndarray, o: MissionOptions) ->
     the turn onto final at the approach point must be at most 150°.  The cost is the path length plus
     50 m per radian of that turn (a turn is flown wide); the cheapest heading is taken.
     """
-    boxes = scenario.inflated_obstacles
+    pieces = grown_pieces(scenario)
     land = np.zeros(3)
     h_app = o.land_approach_m * math.tan(math.radians(o.land_glide_deg))
     best = None
@@ -102,7 +105,8 @@ def landing_approach(scenario: Scenario, goal: np.ndarray, o: MissionOptions) ->
             turn = math.acos(min(max(cos_turn, -1.0), 1.0))
             if turn > math.radians(150.0):
                 continue
-        if leg_hit(goal, app, boxes) is not None or leg_hit(app, land, boxes) is not None:
+        if added_leg_blocker(scenario, goal, app, pieces) is not None or \
+                added_leg_blocker(scenario, app, land, pieces) is not None:
             continue
         cost = float(np.linalg.norm(inbound)) + o.land_approach_m + 50.0 * turn
         if best is None or cost < best[0]:

@@ -20,7 +20,7 @@ import numpy as np
 from mavplan.core.scenario import Box, Scenario
 from mavplan.core.trajectory import Trajectory
 from mavplan.errors import InputError, UnsafePlanError
-from mavplan.mission.legs import box_label, leg_hit, point_segment_distances
+from mavplan.mission.legs import box_label, grown_pieces, leg_hit, point_segment_distances, solid_hit
 from mavplan.mission.turns import turn_lead_m, unflyable_turns
 
 
@@ -146,6 +146,7 @@ def select_waypoints(scenario: Scenario, traj: Trajectory, tolerance_m: float | 
     tol = scenario.planner.safety_margin_m if tolerance_m is None else float(tolerance_m)
     spacing = None if not spacing_s else float(spacing_s)
     boxes = scenario.inflated_obstacles
+    pieces = grown_pieces(scenario)
     n = len(path)
 
     # allowed[i] = list of (j, length, deviation)
@@ -161,6 +162,8 @@ def select_waypoints(scenario: Scenario, traj: Trajectory, tolerance_m: float | 
                 continue
             if leg_hit(path[i], path[j], boxes) is not None:
                 continue  # (consecutive points always clear: planned_path made sure)
+            if j > i + 1 and solid_hit(path[i], path[j], pieces) is not None:
+                continue  # (consecutive points: the planner kept that segment out of the real solid)
             allowed[i].append((j, float(np.linalg.norm(path[j] - path[i])), dev))
 
     index = _fewest_legs(allowed, n)

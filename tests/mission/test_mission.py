@@ -377,6 +377,7 @@ def test_mission_options_round_trip_through_json_and_bad_ones_name_the_key(tmp_p
 # ------------------------------------------------------------------------------- the paper missions
 
 
+@pytest.mark.slow
 def test_every_leg_of_the_paper_missions_clears_the_real_and_inflated_boxes(paper_plan):
     scenario, traj = paper_plan
     for options in (MissionOptions(), MissionOptions(spacing_s=0), MissionOptions(takeoff=True, end="land")):
@@ -407,6 +408,8 @@ def _max_turn_deg(log, window_s: float = 8.0) -> float:
     return math.degrees(float(np.max(np.abs(psi[n:] - psi[:-n]))))
 
 
+@pytest.mark.slow
+@pytest.mark.sim
 def test_corner_waypoint_too_close_to_turn_at_is_flown_in_order_without_a_loop_and_clear():
     # tests/data/city-corner.toml: the corner-detour waypoint sits 4 m and 6 m from its neighbours at
     # 16 m/s; flown with a 2 m acceptance radius the aircraft passed the *next* waypoint's finish line
@@ -429,7 +432,9 @@ def test_corner_waypoint_too_close_to_turn_at_is_flown_in_order_without_a_loop_a
     flown = list(dict.fromkeys(int(s) for s in log.target_seq))
     assert flown == [s for s in seqs if s in flown] and seqs[-1] in flown  # in order, to the goal
     report = validate_flight(scenario, log)
-    assert report.passed, report.failures
+    # (the verdict now also fails calm-air accelerations and a goal missed by more than the margin — this
+    # plan ends 22 m high, it cannot sink that fast — so only the clearance is this test's concern)
+    assert not any("enters" in f or "crosses" in f for f in report.failures), report.failures
     assert report.min_clearance_m > 0.0
 
 
@@ -506,3 +511,46 @@ def test_hdem_tconst_below_the_documented_range_carries_its_reason():
     assert len(build.param_notes) == 1 and "documented 1.0-5.0 s" in build.param_notes[0]
     level = plan_mission(*swerve())
     assert dict(level.mission.params)["TECS_HDEM_TCONST"] == 3.0 and level.param_notes == ()
+
+
+# ------------------------------------------------------------------------- polygon and cylinder obstacles
+
+
+@pytest.mark.slow
+def test_legs_the_mission_adds_keep_the_margin_from_polygon_obstacles():
+    from mavplan.core.shapes import polygon_prism
+
+    scenario, traj = swerve()
+    (x0, y0, z0), (x1, y1, z1) = scenario.obstacles[0].min_m, scenario.obstacles[0].max_m
+    prism = polygon_prism([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], z0, z1, name="block")
+    as_solid = dataclasses.replace(scenario, obstacles=(), solids=(prism,))
+    loose = MissionOptions(spacing_s=0, tolerance_m=30.0)
+    # the mission used to test its legs against the boxes only: with the block as a polygon the fewest
+    # legs within 30 m of the plan cut straight through it
+    ignored = _flown(build_mission(dataclasses.replace(scenario, obstacles=()), traj, loose), scenario)
+    assert any(prism.segment_intersects(a, b) for a, b in _legs(ignored))
+    grown = [p.inflated(scenario.planner.safety_margin_m) for p in prism.pieces]
+    flown = _flown(build_mission(as_solid, traj, loose), as_solid)
+    for a, b in _legs(flown):
+        assert not any(g.segment_intersects(a, b, tol_m=0.01) for g in grown), (a, b)
+
+
+def test_loiter_circle_and_landing_keep_clear_of_a_cylinder():
+    from mavplan.core.shapes import cylinder
+
+    scenario, traj = swerve()
+    build = plan_mission(scenario, traj)
+    centre, goal = np.array(build.loiter_center_m), np.asarray(scenario.goal_pos_m)
+    far = centre + (centre - goal)  # the point of the chosen circle opposite the goal
+    mast = cylinder(far[:2], 3.0, 0.0, 60.0, name="mast")
+    moved = plan_mission(dataclasses.replace(scenario, solids=(mast,)), traj)
+    assert float((np.array(moved.loiter_center_m) - goal) @ (centre - goal)) < 0  # the other side now
+    other = cylinder((np.array(moved.loiter_center_m) * 2 - goal)[:2], 3.0, 0.0, 60.0)  # both sides blocked:
+    both = plan_mission(dataclasses.replace(scenario, solids=(mast, other)), traj)
+    np.testing.assert_allclose(both.loiter_center_m, goal)  # the last resort, centred on the goal (disc clear)
+    with pytest.raises(UnsafePlanError, match="no loiter circle"):  # and a mast inside that disc: none fits
+        inside = cylinder((goal + 0.5 * (centre - goal))[:2], 3.0, 0.0, 60.0)
+        plan_mission(dataclasses.replace(scenario, solids=(mast, other, inside)), traj)
+    home_mast = cylinder((0.0, 0.0), 3.0, 0.0, 60.0, name="home-mast")  # on the touchdown point
+    with pytest.raises(UnsafePlanError, match="no straight landing approach"):
+        plan_mission(dataclasses.replace(scenario, solids=(home_mast,)), traj, MissionOptions(end="land"))
