@@ -107,7 +107,7 @@ def plot_flight(scenario: Scenario, mission: Mission, traj: Trajectory | None, l
         ax_acc.plot(report.t_s, report.acc_m_s2[:, axis], color=color, lw=0.8, label="a" + "xyz"[axis])
         lim = report.acc_tolerance * report.a_max_m_s2[axis]
         ax_acc.axhline(lim, color=color, ls=":", lw=0.8,
-                       label=f"±{report.acc_tolerance:g} × a_max{'xyz'[axis]}" if axis == 0 else None)
+                       label=f"±{report.acc_tolerance:g} × a_max (per axis, in its colour)" if axis == 0 else None)
         ax_acc.axhline(-lim, color=color, ls=":", lw=0.8)
     judged = "" if report.acc_judged else " — not judged under turbulence"
     ax_acc.set_title(f"path acceleration{judged}", fontsize=9)
