@@ -153,7 +153,12 @@ class OutputSet:
         try:
             for p in self._data:  # again: another process may have created a file during the long work
                 check_writable(p, self.force)
-            staged = [(self._write_temp(p, raw), p) for p, raw in self._data.items()]
+            staged = []
+            for p, raw in self._data.items():
+                try:
+                    staged.append((self._write_temp(p, raw), p))
+                except OSError as exc:  # a full disk, a read-only folder: name the output, not the temp
+                    raise InputError(f"{p}: cannot write: {exc.strerror or exc}") from None
             self._rename_all(staged)
         except _Signalled as sig:
             self._discard()
@@ -217,7 +222,10 @@ class OutputSet:
                         os.link(path, backup)  # the old file stays in place until the rename replaces it
                     except OSError:
                         os.replace(path, backup)  # a filesystem without hard links
-                os.replace(tmp, path)
+                try:
+                    os.replace(tmp, path)
+                except OSError as exc:
+                    raise InputError(f"{path}: cannot write: {exc.strerror or exc}") from None
                 self._temps.remove(tmp)
                 done.append((path, backup))
         except BaseException:

@@ -174,3 +174,19 @@ def test_a_signal_while_renaming_waits_until_every_output_is_in_place(tmp_path):
     code, stdout, out = _run_writer(tmp_path, "while-renaming")
     assert code == -signal.SIGTERM and "committed" not in stdout
     assert sorted(p.name for p in out.iterdir()) == ["p.geojson", "p.json", "p.parm", "p.plan", "p.waypoints"]
+
+
+
+def test_a_write_error_is_one_line_naming_the_output_not_its_temporary(tmp_path, monkeypatch):
+    import tempfile
+
+    def denied(*_a, **_k):
+        raise PermissionError(13, "Permission denied", str(tmp_path / ".a.json.x1y2.tmp"))
+
+    monkeypatch.setattr(tempfile, "mkstemp", denied)
+    outs = OutputSet()
+    outs.add(tmp_path / "a.json", "A")
+    with pytest.raises(InputError) as err:
+        outs.commit()
+    assert str(err.value) == f"{tmp_path / 'a.json'}: cannot write: Permission denied"
+    assert list(tmp_path.iterdir()) == []
