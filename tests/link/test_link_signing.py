@@ -205,3 +205,18 @@ def test_a_signed_peer_that_never_answers_timesync_is_refused():
         v._on_timesync = lambda msg: None
         with pytest.raises(LinkError, match="did not answer the signed TIMESYNC challenge within 1 s"):
             connect(v.url, signing_key=KEY, heartbeat_timeout_s=1)
+
+
+def test_a_stream_restarted_after_the_challenge_counts_for_nothing():
+    """The vehicle's signing stream changes link id after the session was proved (a restarted stream, or
+    someone else's): none of its frames reach the mission protocol, and the error says why."""
+    with FakeVehicle.udp(QUICK) as v:
+        link = connect(v.url, signing_key=KEY, heartbeat_timeout_s=3)
+        try:
+            with v.lock:
+                v.mav.signing.link_id = 7
+            with pytest.raises(LinkError, match="outside the proved signing session were ignored"):
+                upload_mission(link, sample_mission(10), TIMEOUTS)
+            assert link.outside_session_count > 0
+        finally:
+            link.close()
