@@ -21,11 +21,12 @@ from typing import Iterator
 import jsbsim
 import numpy as np
 
-from mavplan.core.aircraft import AircraftEnvelope
+from mavplan.core.aircraft import G_M_S2, AircraftEnvelope
 from mavplan.errors import EnvelopeError, InputError
 
 FT = 0.3048
-G = 9.80665
+"""Metres per foot (JSBSim works in feet)."""
+G = G_M_S2
 AIRCRAFT = "mpuav"
 SIM_HZ = 100
 """JSBSim integration rate and the flight log's rate (the attitude loops run at this rate too)."""

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import math
 
+from mavplan.core.aircraft import G_M_S2 as G
 from mavplan.flight.params import ArduPlaneParams
 
-G = 9.80665
 TECS_HZ = 50
 """ArduPlane runs TECS at 50 Hz."""
 

@@ -11,7 +11,8 @@ from typing import Literal, get_args
 
 import numpy as np
 
-FT = 0.3048
+from mavplan.flight.jsbsim_model import FT
+
 Turbulence = Literal["none", "light", "moderate", "severe"]
 TURBULENCE_LEVELS: tuple[str, ...] = get_args(Turbulence)
 TURBULENCE_W20_M_S: dict[str, float] = {"none": 0.0, "light": 7.7, "moderate": 15.4, "severe": 23.1}
