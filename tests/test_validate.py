@@ -14,6 +14,10 @@ from mavplan.flight.params import ArduPlaneParams
 from mavplan.core.scenario import scenario_from_dict
 from mavplan.validate import fly_and_judge, path_accelerations, validate_flight
 
+from flight.test_flight import TUNED  # noqa: E402  (tests/ is on sys.path under pytest)
+from flight.test_flight import mission as flight_mission
+from flight.test_flight import scenario as flight_scenario
+
 
 def scenario(boxes=(((40.0, -10.0, 0.0), (60.0, 10.0, 30.0)),), goal=(100.0, 0.0, 20.0), margin=2.0):
     return scenario_from_dict({
@@ -203,3 +207,14 @@ def test_goal_miss_coasts_past_the_waypoint_acceptance_but_not_further():
     assert not short.passed
     timeout = validate_flight(scenario(boxes=()), log_of(track, end="timeout"))
     assert timeout.goal_miss_m == pytest.approx(3.0, abs=0.01)  # no coasting when the goal was not reached
+
+
+@pytest.mark.sim
+def test_fly_and_judge_flies_the_mission_and_judges_it_with_its_own_parameters():
+    sc = flight_scenario()
+    m = flight_mission(sc, [(0, 0, 40), (0, 200, 40), (0, 400, 40)], accept_m=1.0, params=TUNED)
+    calm = fly_and_judge(sc, m, None)
+    assert calm.passed and calm.acc_judged and calm.goal_miss_m < 2.0, calm.failures
+    rough = fly_and_judge(sc, m, [("WP_RADIUS", 1.0)], wind_m_s=3.0, wind_from_deg=90.0, turbulence="light", seed=4)
+    assert rough.turbulence == "light" and rough.seed == 4 and not rough.acc_judged
+    assert rough.wind_m_s[0] == pytest.approx(-3.0)          # from the east: blowing west
