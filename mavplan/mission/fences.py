@@ -6,6 +6,7 @@ and ``AC_Fence.h``).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,9 +14,10 @@ import numpy as np
 from mavplan.core.geodesy import deg_to_e7, enu_to_geodetic
 from mavplan.core.geometry import segment_intersects_box
 from mavplan.core.scenario import Box, Scenario
+from mavplan.core.shapes import Cylinder, PolygonPrism, Prism
 from mavplan.mission import items as mi
 from mavplan.mission.items import fence_polygon_items
-from mavplan.mission.legs import ring_conflict
+from mavplan.mission.legs import box_label, ring_conflict, ring_solid_hit, solid_hit, solid_label
 
 # AC_Fence.h: FENCE_TYPE bits
 FENCE_TYPE_ALT_MAX = 1
@@ -57,7 +59,7 @@ def build_fence(scenario: Scenario, flown_m: np.ndarray, loiter_center_m: np.nda
         else:
             notes.append(f"fence: the ceiling {ceiling:g} m is outside FENCE_ALT_MAX's {lo:g}-{hi:g} m: no altitude fence")
     if fence_type == 0:
-        why = "every box is left out" if scenario.obstacles else "the scenario has no box"
+        why = "every obstacle is left out" if scenario.obstacles or scenario.solids else "the scenario has no obstacle"
         notes.append(f"fence: protects nothing ({why} and there is no ceiling): no fence parameters written")
         return Fence(items=items, params=(), notes=tuple(notes))
     params = [("FENCE_ENABLE", 1.0), ("FENCE_TYPE", float(fence_type)), ("FENCE_ACTION", float(FENCE_ACTION_RTL)),
@@ -68,24 +70,47 @@ def build_fence(scenario: Scenario, flown_m: np.ndarray, loiter_center_m: np.nda
 def fence_items(scenario: Scenario, flown_m: np.ndarray,
                 loiter_center_m: np.ndarray | None = None,
                 loiter_radius_m: float | None = None) -> tuple[tuple[mi.MissionItem, ...], tuple[str, ...]]:
-    """Exclusion polygons (MISSION_TYPE_FENCE items) of the real box footprints, and the boxes left out.
+    """Exclusion polygons and circles (MISSION_TYPE_FENCE items) of the real obstacle footprints — boxes and
+    polygon prisms as polygons, cylinders as circles — and the obstacles left out.
 
-    A fence is 2-D: a box whose inflated footprint any flown leg (F, 3) or the loiter circle crosses in
-    plan view would be "breached" by the mission itself (it flies over the box), so it is left out.
+    A fence is 2-D: an obstacle whose inflated footprint any flown leg (F, 3) or the loiter circle crosses in
+    plan view would be "breached" by the mission itself (it flies over it), so it is left out.
     """
     polygons = []
     left_out = []
+    legs = list(zip(flown_m[:-1], flown_m[1:]))
     for i, box in enumerate(scenario.obstacles):
         m = scenario.margin_of(i)
         tall = Box((box.min_m[0] - m, box.min_m[1] - m, -1e9), (box.max_m[0] + m, box.max_m[1] + m, 1e9))
-        crossed = any(segment_intersects_box(a, b, tall) for a, b in zip(flown_m[:-1], flown_m[1:]))
+        crossed = any(segment_intersects_box(a, b, tall) for a, b in legs)
         if not crossed and loiter_center_m is not None and loiter_radius_m is not None:
             crossed = ring_conflict(np.asarray(loiter_center_m), loiter_radius_m, 0.0, (tall,), disc=False) is not None
         if crossed:
-            left_out.append(f"obstacles[{i}]" + (f" ({box.name})" if box.name else ""))
+            left_out.append(box_label(scenario, i))
             continue
-        corners = np.array([[box.min_m[0], box.min_m[1], 0.0], [box.max_m[0], box.min_m[1], 0.0],
-                            [box.max_m[0], box.max_m[1], 0.0], [box.min_m[0], box.max_m[1], 0.0]])
-        geo = enu_to_geodetic(scenario.origin, corners)
-        polygons.append([(deg_to_e7(lat), deg_to_e7(lon)) for lat, lon, _ in geo])
-    return fence_polygon_items(polygons), tuple(left_out)
+        polygons.append(_geo(scenario, [(box.min_m[0], box.min_m[1]), (box.max_m[0], box.min_m[1]),
+                                        (box.max_m[0], box.max_m[1]), (box.min_m[0], box.max_m[1])]))
+    circles: list[mi.MissionItem] = []
+    m = scenario.planner.safety_margin_m
+    for s, solid in enumerate(scenario.solids):
+        tall = tuple((solid_label(scenario, s), Prism(p.xy_m, -1e9, 1e9, p.margin_m + m)) for p in solid.pieces)
+        crossed = any(solid_hit(a, b, tall) is not None for a, b in legs)
+        if not crossed and loiter_center_m is not None and loiter_radius_m is not None:
+            crossed = ring_solid_hit(np.asarray(loiter_center_m), loiter_radius_m, 0.0, tall) is not None
+        if crossed:
+            left_out.append(solid_label(scenario, s))
+        elif isinstance(solid, Cylinder):  # an exclusion circle: NAV_FENCE_CIRCLE_EXCLUSION, param1 = radius
+            lat_e7, lon_e7 = _geo(scenario, [solid.center_m])[0]
+            circles.append(mi.MissionItem(seq=0, command=mi.CMD_NAV_FENCE_CIRCLE_EXCLUSION, frame=mi.FRAME_GLOBAL,
+                                          param1=float(solid.radius_m), x_lat_e7=lat_e7, y_lon_e7=lon_e7,
+                                          mission_type=mi.MISSION_TYPE_FENCE))
+        elif isinstance(solid, PolygonPrism):  # its outline (a hole in it is fenced off too)
+            polygons.append(_geo(scenario, list(solid.outline_m)))
+    items = fence_polygon_items(polygons) + tuple(circles)
+    return tuple(dataclasses.replace(it, seq=k) for k, it in enumerate(items)), tuple(left_out)
+
+
+def _geo(scenario: Scenario, xy_m: list[tuple[float, float]]) -> list[tuple[int, int]]:
+    """(lat_e7, lon_e7) of ENU points (x, y) on the ground about the scenario's origin."""
+    enu = np.array([[x, y, 0.0] for x, y in xy_m])
+    return [(deg_to_e7(lat), deg_to_e7(lon)) for lat, lon, _ in enu_to_geodetic(scenario.origin, enu)]

@@ -554,3 +554,23 @@ def test_loiter_circle_and_landing_keep_clear_of_a_cylinder():
     home_mast = cylinder((0.0, 0.0), 3.0, 0.0, 60.0, name="home-mast")  # on the touchdown point
     with pytest.raises(UnsafePlanError, match="no straight landing approach"):
         plan_mission(dataclasses.replace(scenario, solids=(home_mast,)), traj, MissionOptions(end="land"))
+
+
+def test_fence_holds_polygon_outlines_and_cylinder_circles_and_leaves_out_what_is_flown_over():
+    from mavplan.core.shapes import cylinder, polygon_prism
+    from mavplan.io.qgc_plan import write_plan
+
+    scenario, traj = swerve()
+    tower = cylinder((60.0, 60.0), 5.0, 0.0, 80.0, name="tower")
+    hall = polygon_prism([(120.0, 40.0), (140.0, 40.0), (130.0, 60.0)], 0.0, 30.0, name="hall")
+    shed = polygon_prism([(150.0, -5.0), (160.0, -5.0), (160.0, 5.0), (150.0, 5.0)], 0.0, 4.0, name="shed")
+    build = plan_mission(dataclasses.replace(scenario, solids=(tower, hall, shed)), traj, MissionOptions(fence=True))
+    fence = build.mission.fence
+    assert [it.seq for it in fence] == list(range(len(fence)))
+    circles = [it for it in fence if it.command == mi.CMD_NAV_FENCE_CIRCLE_EXCLUSION]
+    assert len(circles) == 1 and circles[0].param1 == 5.0
+    polygon_sizes = [int(it.param1) for it in fence if it.command == mi.CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION]
+    assert sorted(set(polygon_sizes)) == [3, 4]  # the block (a box) and the hall; the shed is flown over
+    assert any("obstacles[3] (shed) left out" in n for n in build.notes)
+    plan = json.loads(write_plan(build.mission))["geoFence"]
+    assert len(plan["circles"]) == 1 and len(plan["polygons"]) == 2
