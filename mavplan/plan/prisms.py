@@ -307,7 +307,10 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
                     solid_binaries=len(faces_of))
         started = time.monotonic()
         x0 = None if warm is None else start_vector(scenario, model, faces_of, warm)
-        res = solve.run_highs(model, remaining, progress, start=x0)
+        remaining = deadline - time.monotonic()  # building the rows took some of it
+        if remaining <= 0.05 * time_limit_s and warm is not None:
+            remaining = 0.01  # no time left for HiGHS: the first plan, with the gap to the lower bound
+        res = solve.run_highs(model, max(remaining, 0.01), progress, start=x0)
         bound = max(res.bound if np.isfinite(res.bound) else 0.0, lower)
         if _round == 0:
             bound0 = bound
@@ -323,6 +326,11 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
             solve._raise_for(scenario, res, time_limit_s)
             traj = solve.to_trajectory(scenario, model, res, "optimal" if res.status == "optimal" else "feasible",
                                        time.monotonic() - t0)
+        if traj.objective > 1e-9:  # the gap to the best bound known (HiGHS's, or the relaxation's)
+            traj = replace(traj, mip_gap=float(min(traj.mip_gap if np.isfinite(traj.mip_gap) else 1.0,
+                                                   max(0.0, (traj.objective - bound) / traj.objective))))
+        if _round == 0 and traj.mip_gap <= solve.MIP_REL_GAP:
+            traj = replace(traj, status="optimal")
         if _round > 0 and traj.objective > 1e-9:  # optimal only under the rules added: the gap is to bound0
             gap = max(traj.mip_gap, (traj.objective - bound0) / traj.objective)
             traj = replace(traj, mip_gap=float(gap), status="optimal" if gap <= solve.MIP_REL_GAP else "feasible")
