@@ -3,7 +3,9 @@
     python bench/fuzz.py [--cases N] [--seed S] [--keep DIR]
 
 Seeds are files as mavplan writes them (paper-1 solved once: its scenario TOML, plan.json, .plan with a
-fence, .waypoints, .parm) plus the QGroundControl-saved .plan of tests/data and the bundled scenarios.
+fence, .waypoints, .parm) plus the QGroundControl-saved .plan of tests/data and the bundled scenarios
+(tests/data/solids.toml: polygon prisms and a cylinder), and the --obstacles reader on
+tests/data/obstacles.geojson and the QGC .plan.
 Each case applies one or two mutations (``mavplan.io.fuzzing.mutate``) and reads the result.  Printed per
 reader: iterations, rate, how many were read / refused, the most common refusals, and every ``bug``
 (another exception, or a message that is not one line naming the file); ``--keep`` saves bug cases.
@@ -20,9 +22,10 @@ import sys
 import time
 from pathlib import Path
 
-from mavplan.core.scenario import load_scenario
+from mavplan.core.scenario import Origin, load_scenario
 from mavplan.core.trajectory import load_plan, plan_to_json
 from mavplan.io.fuzzing import mutate, run_case
+from mavplan.io.obstacles_file import load_obstacles
 from mavplan.io.parm import read_params, write_params
 from mavplan.io.qgc_plan import read_plan, write_plan
 from mavplan.io.wpl import read_waypoints, write_waypoints
@@ -45,7 +48,13 @@ def seeds() -> dict[str, list[tuple[str, str, object]]]:
                   (".plan", (ROOT / "tests" / "data" / "qgc-saved-hku-uas.plan").read_text(), read_plan)],
         ".waypoints": [(".waypoints", write_waypoints(m), read_waypoints)],
         ".parm": [(".parm", write_params(m), read_params)],
+        "--obstacles": [(".geojson", (ROOT / "tests" / "data" / "obstacles.geojson").read_text(), _obstacles),
+                        (".plan", (ROOT / "tests" / "data" / "qgc-saved-hku-uas.plan").read_text(), _obstacles)],
     }
+
+
+def _obstacles(path: Path) -> object:
+    return load_obstacles(path, Origin(38.1448, -76.4277, 10.0), fence_ceiling_m=60.0)
 
 
 def main() -> int:

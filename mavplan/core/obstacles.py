@@ -42,8 +42,9 @@ def label(where: str, name: str) -> str:
 
 
 def _number(v: Any, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise InputError(f"{where}: expected a finite number, got {v!r}")
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v) if isinstance(v, float)
+                                                                                   or abs(v) < 1e308 else math.inf):
+        raise InputError(f"{where}: expected a finite number, got {str(v)[:40]}")  # a huge int: no OverflowError
     return float(v)
 
 

@@ -14,7 +14,6 @@ are left out.  Every problem is one ``InputError`` line naming the file and the 
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -22,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import shapely
 from shapely.geometry import MultiPolygon, Polygon
 
-from mavplan.core.files import read_text
+from mavplan.core.files import read_json
 from mavplan.core.obstacles import latlon_to_xy
 from mavplan.core.shapes import Solid, cylinder, polygon_prism
 from mavplan.errors import InputError
@@ -34,11 +33,7 @@ if TYPE_CHECKING:
 def load_obstacles(path: str | Path, origin: "Origin", fence_ceiling_m: float | None = None) -> tuple[Solid, ...]:
     """Read ``path`` (GeoJSON, or a QGC ``.plan`` when it holds a ``geoFence``) into solids in ENU metres."""
     path = Path(path)
-    text = read_text(path, "obstacles")
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{path}: not JSON (GeoJSON or a QGroundControl .plan expected): {exc}") from None
+    doc = read_json(path, "obstacles")  # nesting too deep, huge integers: one InputError naming the file
     if isinstance(doc, dict) and doc.get("fileType") == "Plan":
         return fence_obstacles(doc, origin, fence_ceiling_m, str(path))
     return geojson_obstacles(doc, origin, str(path))

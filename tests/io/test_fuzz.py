@@ -11,10 +11,11 @@ from pathlib import Path
 import pytest
 
 from mavplan.cli import main
-from mavplan.core.scenario import load_scenario
+from mavplan.core.scenario import Origin, load_scenario
 from mavplan.core.trajectory import load_plan, plan_to_json
 from mavplan.errors import InputError
 from mavplan.io.fuzzing import mutate, run_case
+from mavplan.io.obstacles_file import load_obstacles
 from mavplan.io.parm import read_params, write_params
 from mavplan.io.qgc_plan import read_plan, write_plan
 from mavplan.io.wpl import read_waypoints, write_waypoints
@@ -24,6 +25,7 @@ from mavplan.mission.options import MissionOptions
 from synthetic_mission import swerve
 
 ROOT = Path(__file__).resolve().parents[2]
+DATA = ROOT / "tests" / "data"
 PAPER1 = (ROOT / "missions" / "paper-1.toml").read_text()
 HUGE = "9" * 400      # an integer too large for a float
 LONG = "7" * 4400     # more digits than Python's int() takes
@@ -39,10 +41,17 @@ def seeds():
         "scenario": (".toml", PAPER1, load_scenario),
         "plan.json": (".json", plan_to_json(scenario, traj), load_plan),
         ".plan": (".plan", write_plan(m), read_plan),
-        ".plan (QGC)": (".plan", (ROOT / "tests" / "data" / "qgc-saved-hku-uas.plan").read_text(), read_plan),
+        ".plan (QGC)": (".plan", (DATA / "qgc-saved-hku-uas.plan").read_text(), read_plan),
         ".waypoints": (".waypoints", write_waypoints(m), read_waypoints),
         ".parm": (".parm", write_params(m), read_params),
+        "scenario with solids": (".toml", (DATA / "solids.toml").read_text(), load_scenario),
+        "--obstacles GeoJSON": (".geojson", (DATA / "obstacles.geojson").read_text(), _obstacles),
+        "--obstacles .plan": (".plan", (DATA / "qgc-saved-hku-uas.plan").read_text(), _obstacles),
     }
+
+
+def _obstacles(path):
+    return load_obstacles(path, Origin(38.1448, -76.4277, 10.0), fence_ceiling_m=60.0)
 
 
 def _refused(tmp_path, name, text, reader, needle):
@@ -137,7 +146,7 @@ def test_mutated_files_are_read_or_refused_in_one_line(tmp_path, seeds):
     rng = random.Random(20261215)
     bugs = []
     for name, (suffix, text, reader) in seeds.items():
-        for i in range(60):  # 360 cases: ~2 s; bench/fuzz.py runs thousands
+        for i in range(40):  # 360 cases: ~2 s; bench/fuzz.py runs thousands
             mutated = text
             for _ in range(rng.randrange(1, 3)):
                 mutated = mutate(mutated, rng)

@@ -108,7 +108,7 @@ def test_qgc_geofence_exclusion_polygons_and_circles(tmp_path) -> None:  # noqa:
 
 def test_not_json_and_not_a_feature_collection(tmp_path) -> None:  # noqa: ANN001
     (tmp_path / "x.geojson").write_text("{nope")
-    with pytest.raises(InputError, match="x.geojson: not JSON"):
+    with pytest.raises(InputError, match="x.geojson: malformed JSON"):
         load_obstacles(tmp_path / "x.geojson", ORIGIN)
     with pytest.raises(InputError, match="expected a GeoJSON FeatureCollection"):
         load_obstacles(_write(tmp_path, {"type": "Topology"}), ORIGIN)
