@@ -11,12 +11,15 @@ its Agg canvas (no GUI, no global pyplot state): it is heavy, and only pictures 
 from __future__ import annotations
 
 import io
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from shapely.geometry import Polygon
+from shapely.ops import unary_union
 
-from mavplan.core.scenario import Box, Scenario
+from mavplan.core.scenario import Scenario
 from mavplan.core.trajectory import Trajectory
 from mavplan.errors import InputError
 from mavplan.mission.enu import mission_enu, positional_items
@@ -39,18 +42,46 @@ def image_format(path: str | Path) -> str:
     return FORMATS[suffix]
 
 
-def _box_faces(box: Box, floor_z_m: float | None = None) -> list[np.ndarray]:
-    (x0, y0, z0), (x1, y1, z1) = box.min_m, box.max_m
+@dataclass(frozen=True)
+class _Outline:
+    """An obstacle as drawn: ``name``; footprints ``real_xy`` / ``grown_xy`` (K, 2) (the grown one by its
+    margin), each from ``z_m[0]`` to ``z_m[1]`` (real) and ``grown_z_m`` (grown)."""
+
+    name: str
+    real_xy: np.ndarray
+    z_m: tuple[float, float]
+    grown_xy: np.ndarray
+    grown_z_m: tuple[float, float]
+
+
+def _rect(lo: Any, hi: Any) -> np.ndarray:
+    return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]], float)
+
+
+def _outlines(scenario: Scenario) -> list[_Outline]:
+    """Every obstacle of ``scenario`` as an outline: the boxes, then the polygon prisms and cylinders."""
+    out = [_Outline(box.name or f"obstacles[{b}]", _rect(box.min_m, box.max_m), (box.min_m[2], box.max_m[2]),
+                    _rect(grown.min_m, grown.max_m), (grown.min_m[2], grown.max_m[2]))
+           for b, (box, grown) in enumerate(zip(scenario.obstacles, scenario.inflated_obstacles))]
+    m = scenario.planner.safety_margin_m
+    for s, solid in enumerate(scenario.solids):
+        foot = unary_union([Polygon(p.xy_m) for p in solid.pieces])
+        grown = foot.buffer(m, join_style=2)  # faces moved out by m, corners mitred (as Prism.inflated)
+        out.append(_Outline(solid.name or f"obstacles[{len(scenario.obstacles) + s}]",
+                            np.asarray(foot.exterior.coords), (solid.z_min_m, solid.z_max_m),
+                            np.asarray(grown.exterior.coords), (solid.z_min_m - m, solid.z_max_m + m)))
+    return out
+
+
+def _prism_faces(xy: np.ndarray, z: tuple[float, float], floor_z_m: float | None) -> list[np.ndarray]:
+    """Walls, bottom and top (3D polygons) of the footprint ``xy`` (K, 2) extruded over ``z``."""
+    z0, z1 = z
     if floor_z_m is not None:  # the part below the floor is never flown near: draw from the floor up
         z0 = max(z0, floor_z_m)
-    c = np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
-                  [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]])
-    quads = [(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (2, 3, 7, 6), (1, 2, 6, 5), (0, 3, 7, 4)]
-    return [c[list(q)] for q in quads]
-
-
-def _label(scenario: Scenario, i: int) -> str:
-    return scenario.obstacles[i].name or f"obstacles[{i}]"
+    ring = xy[:-1] if np.allclose(xy[0], xy[-1]) else xy
+    low, high = np.column_stack([ring, np.full(len(ring), z0)]), np.column_stack([ring, np.full(len(ring), z1)])
+    walls = [np.array([low[k], low[(k + 1) % len(ring)], high[(k + 1) % len(ring)], high[k]]) for k in range(len(ring))]
+    return walls + [low, high]
 
 
 def _mission_points(mission: Mission | None, scenario: Scenario) -> tuple[np.ndarray, list[tuple[np.ndarray, float]]]:
@@ -66,7 +97,8 @@ def _mission_points(mission: Mission | None, scenario: Scenario) -> tuple[np.nda
 def _limits(scenario: Scenario, traj: Trajectory, wps: np.ndarray,
             loiters: list[tuple[np.ndarray, float]]) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper corners (3,) of what is drawn: the path, boxes, waypoints, loiter circles; floor-clipped."""
-    pts = [traj.pos_m, wps.reshape(-1, 3)] + [np.array([b.min_m, b.max_m]) for b in scenario.inflated_obstacles]
+    pts = [traj.pos_m, wps.reshape(-1, 3)]
+    pts += [np.column_stack([o.grown_xy, np.full(len(o.grown_xy), z)]) for o in _outlines(scenario) for z in o.grown_z_m]
     pts += [np.array([c - [r, r, 0.0], c + [r, r, 0.0]]) for c, r in loiters]
     allp = np.vstack(pts)
     lo, hi = allp.min(axis=0), allp.max(axis=0)
@@ -85,11 +117,11 @@ def _draw_3d(ax: Any, scenario: Scenario, traj: Trajectory, wps: np.ndarray, lo:
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # (with matplotlib: see the module docstring)
 
     floor = scenario.planner.floor_z_m
-    for i, (real, infl) in enumerate(zip(scenario.obstacles, scenario.inflated_obstacles)):
-        ax.add_collection3d(Poly3DCollection(_box_faces(real, floor), **_REAL))
-        ax.add_collection3d(Poly3DCollection(_box_faces(infl, floor), **_INFLATED))
-        c = 0.5 * (np.asarray(real.min_m) + np.asarray(real.max_m))
-        ax.text(c[0], c[1], min(real.max_m[2], hi[2]), _label(scenario, i), fontsize=7, color="darkred")
+    for o in _outlines(scenario):
+        ax.add_collection3d(Poly3DCollection(_prism_faces(o.real_xy, o.z_m, floor), **_REAL))
+        ax.add_collection3d(Poly3DCollection(_prism_faces(o.grown_xy, o.grown_z_m, floor), **_INFLATED))
+        c = o.real_xy.mean(axis=0)
+        ax.text(c[0], c[1], min(o.z_m[1], hi[2]), o.name, fontsize=7, color="darkred")
     pos, a = traj.pos_m, traj.arrival_step
     ax.plot(pos[: a + 1, 0], pos[: a + 1, 1], pos[: a + 1, 2], color="tab:blue", lw=1.6)
     ax.scatter(pos[: a + 1, 0], pos[: a + 1, 1], pos[: a + 1, 2], color="tab:blue", s=3)
@@ -111,16 +143,19 @@ def _draw_3d(ax: Any, scenario: Scenario, traj: Trajectory, wps: np.ndarray, lo:
 def _draw_view(ax: Any, scenario: Scenario, traj: Trajectory, wps: np.ndarray, loiters: list[tuple[np.ndarray, float]],
                axes: tuple[int, int], lo: np.ndarray, hi: np.ndarray) -> None:
     """One orthographic view (the two ENU ``axes``) with the boxes, their names, the path and the waypoints."""
-    from matplotlib.patches import Circle, Rectangle  # (with matplotlib: see the module docstring)
+    from matplotlib.patches import Circle, Polygon as Patch, Rectangle  # (with matplotlib: see the docstring)
 
     i, j = axes
-    for b, (real, infl) in enumerate(zip(scenario.obstacles, scenario.inflated_obstacles)):
-        for box, style in ((real, _REAL), (infl, _INFLATED)):
-            lo_b = (box.min_m[i], max(box.min_m[j], lo[j]) if j == 2 else box.min_m[j])
-            ax.add_patch(Rectangle(lo_b, box.max_m[i] - lo_b[0], box.max_m[j] - lo_b[1], **style))
-        top = min(real.max_m[j], hi[j]) if j == 2 else 0.5 * (real.min_m[j] + real.max_m[j])
-        ax.text(0.5 * (real.min_m[i] + real.max_m[i]), top, _label(scenario, b), fontsize=7, color="darkred",
-                ha="center", va="bottom" if j == 2 else "center")
+    for o in _outlines(scenario):
+        for xy, z, style in ((o.real_xy, o.z_m, _REAL), (o.grown_xy, o.grown_z_m, _INFLATED)):
+            if j != 2:  # top view: the footprint itself
+                ax.add_patch(Patch(xy, closed=True, **style))
+            else:  # side view: its extent along axis i, from its bottom (or the floor) to its top
+                z0 = max(z[0], lo[2])
+                ax.add_patch(Rectangle((xy[:, i].min(), z0), np.ptp(xy[:, i]), z[1] - z0, **style))
+        mid = 0.5 * (o.real_xy[:, i].min() + o.real_xy[:, i].max())
+        at = min(o.z_m[1], hi[2]) if j == 2 else float(o.real_xy[:, 1].mean())
+        ax.text(mid, at, o.name, fontsize=7, color="darkred", ha="center", va="bottom" if j == 2 else "center")
     pos, a = traj.pos_m, traj.arrival_step
     ax.plot(pos[: a + 1, i], pos[: a + 1, j], color="tab:blue", lw=1.4)
     if a < traj.n_steps:
@@ -134,7 +169,7 @@ def _draw_view(ax: Any, scenario: Scenario, traj: Trajectory, wps: np.ndarray, l
     else:
         for z, name in ((scenario.planner.floor_z_m, "floor"), (scenario.planner.ceiling_z_m, "ceiling")):
             if z is not None:
-                ax.axhline(z, color="saddlebrown" if name == "floor" else "purple", lw=0.9, ls="-.")
+                ax.axhline(z, color="saddlebrown" if name == "floor" else "navy", lw=0.9, ls="-.")
     s, g = scenario.start_pos_m, scenario.goal_pos_m
     ax.scatter([s[i]], [s[j]], color="green", s=30, marker="o", zorder=6)
     ax.scatter([g[i]], [g[j]], color="black", s=50, marker="*", zorder=6)
@@ -180,10 +215,11 @@ def _legend_handles(scenario: Scenario, traj: Trajectory, n_wps: int, n_loiters:
     from matplotlib.patches import Patch
 
     handles: list[Any] = []
-    margins = sorted({scenario.margin_of(b) for b in range(len(scenario.obstacles))})
+    margins = sorted({scenario.margin_of(b) for b in range(len(scenario.obstacles))} |
+                     ({scenario.planner.safety_margin_m} if scenario.solids else set()))
     if margins:
         grown = f"{margins[0]:g} m" if len(margins) == 1 else f"{margins[0]:g}–{margins[-1]:g} m"
-        handles += [Patch(label="obstacle (real box)", **_REAL),
+        handles += [Patch(label="obstacle (real)", **_REAL),
                     Patch(label=f"grown by the safety margin ({grown})", **_INFLATED)]
     handles.append(Line2D([], [], color="tab:blue", lw=1.6, label="planned path"))
     if traj.arrival_step < traj.n_steps:
@@ -198,7 +234,7 @@ def _legend_handles(scenario: Scenario, traj: Trajectory, n_wps: int, n_loiters:
         handles.append(Line2D([], [], color="saddlebrown", lw=0.9, ls="-.",
                               label=f"floor z = {scenario.planner.floor_z_m:g} m"))
     if scenario.planner.ceiling_z_m is not None:
-        handles.append(Line2D([], [], color="purple", lw=0.9, ls="-.",
+        handles.append(Line2D([], [], color="navy", lw=0.9, ls="-.",
                               label=f"ceiling z = {scenario.planner.ceiling_z_m:g} m"))
     return handles
 

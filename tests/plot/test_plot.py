@@ -50,6 +50,8 @@ def test_level_flight_plots_without_warnings():
 
 @pytest.mark.slow
 def test_top_and_side_views_legend_names_and_exported_waypoints_are_drawn():
+    import dataclasses
+
     from mavplan.mission.build import MissionOptions, build_mission
     from synthetic_mission import swerve
 
@@ -57,11 +59,16 @@ def test_top_and_side_views_legend_names_and_exported_waypoints_are_drawn():
     mission = build_mission(scenario, traj, MissionOptions(spacing_s=2.0))
     n_wps = sum(it.command == 16 for it in mission.items[1:])  # NAV_WAYPOINTs after the home row
     svg = plot_plan(scenario, traj, "x.svg", mission=mission).decode("utf-8")  # (SVG keeps each text as a comment)
-    for text in ("top view", "side view", "obstacle (real box)", "grown by the safety margin (2 m)",
+    for text in ("top view", "side view", "obstacle (real)", "grown by the safety margin (2 m)",
                  f"exported waypoints ({n_wps})", "loiter circle", "±v_max = 36 m/s", "±a_max,z",
                  "floor z = 0 m", *(box.name for box in scenario.obstacles)):
         assert text in svg, text
-    plain = plot_plan(scenario, traj, "x.svg").decode("utf-8")
+    from mavplan.core.shapes import cylinder, polygon_prism
+
+    solids = (cylinder((60.0, 60.0), 5.0, 0.0, 30.0, name="tower"),
+              polygon_prism([(120.0, 40.0), (140.0, 40.0), (130.0, 60.0)], 0.0, 30.0, name="hall"))
+    plain = plot_plan(dataclasses.replace(scenario, solids=solids), traj, "x.svg").decode("utf-8")
+    assert "tower" in plain and "hall" in plain  # polygon and cylinder obstacles are drawn and named too
     assert "exported waypoints" not in plain and "top view" in plain  # without a mission: no waypoints
 
 
