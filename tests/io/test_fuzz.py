@@ -157,3 +157,11 @@ def test_mutated_files_are_read_or_refused_in_one_line(tmp_path, seeds):
                 bugs.append(f"{name} #{i}: {outcome.detail}")
             f.unlink()
     assert bugs == []
+
+
+def test_a_huge_integer_in_a_polygon_vertex_is_one_line(tmp_path):
+    """Found by the mutation loop: core.obstacles raised OverflowError (exit 1) for it."""
+    text = (DATA / "solids.toml").read_text()
+    assert "polygon_m = [[0, 0]" in text
+    _refused(tmp_path, "s.toml", text.replace("polygon_m = [[0, 0]", f"polygon_m = [[{HUGE}, 0]", 1), load_scenario,
+             "obstacles[0]")
