@@ -21,6 +21,10 @@ from dataclasses import replace
 from typing import Any
 
 from mavplan.errors import InputError
+from mavplan.link import load_signing_key
+from mavplan.link.testing.fake_params import ARDUPLANE_PARAMS
+from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig
+from mavplan.link.transport import open_transport, parse_url
 
 _MIRROR = {"udpin": "udpout", "udpout": "udpin", "tcp": "tcpin", "tcpin": "tcp"}
 
@@ -42,8 +46,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def fake_side(url: str) -> str:
     """The connection string the fake opens to serve a ground station using ``url``."""
-    from mavplan.link.transport import parse_url
-
     ep = parse_url(url)
     if ep.kind == "serial":
         return f"{ep.device}:{ep.baud}"
@@ -55,11 +57,6 @@ def _stop_on_sigterm(_signum: int, _frame: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mavplan.link import load_signing_key
-    from mavplan.link.testing.fake_params import ARDUPLANE_PARAMS
-    from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig
-    from mavplan.link.transport import open_transport
-
     if not 1 <= args.system_id <= 255:
         raise InputError(f"--system-id must be 1..255, got {args.system_id}")
     key = load_signing_key(args.signing_key) if args.signing_key else None

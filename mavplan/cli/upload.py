@@ -23,7 +23,14 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any, Callable
 
+from mavplan.core.files import check_writable, write_atomic
 from mavplan.errors import InputError
+from mavplan.io.mission_file import read_mission
+from mavplan.io.parm import read_params
+from mavplan.io.wpl import write_waypoints
+from mavplan.link import Timeouts, clear_mission, connect, download_mission, load_signing_key, upload_mission
+from mavplan.link.params import check_params, differences, read_onboard
+from mavplan.link.transport import parse_url
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -108,8 +115,6 @@ def _check_link_args(args: argparse.Namespace) -> None:
 
 
 def _timeouts(args: argparse.Namespace) -> Any:
-    from mavplan.link import Timeouts
-
     return Timeouts(default_s=args.timeout_s, item_s=args.item_timeout_s, retries=args.retries)
 
 
@@ -148,8 +153,6 @@ def _progress(args: argparse.Namespace) -> _ProgressBar:
 
 
 def _connect(args: argparse.Namespace, url: str) -> Any:
-    from mavplan.link import connect, load_signing_key
-
     key = load_signing_key(args.signing_key) if args.signing_key else None
     return connect(url, baud=args.baud, target_system=args.target_system, target_component=args.target_component,
                    signing_key=key, heartbeat_timeout_s=args.heartbeat_timeout_s)
@@ -159,9 +162,6 @@ def _mission_params(args: argparse.Namespace, mission: Any, file: str | None) ->
     """The parameters the mission assumes and where they come from: ``--set-params FILE``, the mission's
     own (``mavplan plan`` derives them), or the ``.parm`` beside FILE (same stem); checked here, before
     any link is opened."""
-    from mavplan.io.parm import read_params
-    from mavplan.link.params import check_params
-
     if getattr(args, "set_params", None):
         params, source = read_params(args.set_params), args.set_params
     elif mission.params:
@@ -179,8 +179,6 @@ def _mission_params(args: argparse.Namespace, mission: Any, file: str | None) ->
 def open_upload_link(args: argparse.Namespace) -> Any:
     """Check the link options and wait for the vehicle (heartbeat, signed session): what ``plan --upload``
     does before solving, so a wrong connection fails in seconds, not after the solve."""
-    from mavplan.link.transport import parse_url
-
     url = getattr(args, "upload", None) or args.url
     parse_url(url, args.baud)
     _check_link_args(args)
@@ -190,8 +188,6 @@ def open_upload_link(args: argparse.Namespace) -> Any:
 
 def _compare_params(args: argparse.Namespace, link: Any, params: Any, source: str, from_file: bool) -> None:
     """One warning line when the vehicle's current values differ from the parameters the mission assumes."""
-    from mavplan.link.params import differences, read_onboard
-
     say = _say(args)
     if not link.is_ardupilot:
         say(f"{source} not compared with the vehicle's: it is not ArduPilot")
@@ -214,8 +210,6 @@ def upload_from_args(args: argparse.Namespace, mission: Any, link: Any = None, f
     ``link``: one already opened by ``open_upload_link`` (closed here); ``file``: the mission file, whose
     sibling ``.parm`` is the settings the mission assumes when neither --set-params nor the mission has any.
     """
-    from mavplan.link import upload_mission
-
     try:
         url = getattr(args, "upload", None) or args.url
         _check_link_args(args)
@@ -255,9 +249,6 @@ def upload_from_args(args: argparse.Namespace, mission: Any, link: Any = None, f
 
 
 def run_upload(args: argparse.Namespace) -> int:
-    from mavplan.io.mission_file import read_mission
-    from mavplan.link.transport import parse_url
-
     parse_url(args.url, args.baud)
     _check_link_args(args)
     mission = read_mission(args.file, args.autopilot)
@@ -268,11 +259,6 @@ def run_upload(args: argparse.Namespace) -> int:
 
 
 def run_download(args: argparse.Namespace) -> int:
-    from mavplan.io.wpl import write_waypoints
-    from mavplan.link import download_mission
-    from mavplan.link.transport import parse_url
-    from mavplan.core.files import check_writable, write_atomic
-
     parse_url(args.url, args.baud)
     _check_link_args(args)
     check_writable(args.out, args.force)
@@ -293,9 +279,6 @@ def run_download(args: argparse.Namespace) -> int:
 
 
 def run_clear(args: argparse.Namespace) -> int:
-    from mavplan.link import clear_mission
-    from mavplan.link.transport import parse_url
-
     parse_url(args.url, args.baud)
     _check_link_args(args)
     link = _connect(args, args.url)
