@@ -3,9 +3,11 @@
     nice python bench/sweep.py [--flights 1000] [--out /tmp/sweep-bench]
 
 1. The same tasks flown three ways, each timed from the call to the last result: a plain loop in this process
-   (``scheduler="serial"``, no Dask), a LocalCluster of 1 worker and one of 2 workers (cluster start-up included,
-   and measured alone).  Printed: wall times, the 1→2 worker speed-up, flights/s per worker against the plain loop
-   (Dask's overhead), and whether the three gave identical rows.
+   (``scheduler="serial"``, no Dask), a LocalCluster of 1 worker and one of 2 workers (started before the clock,
+   start-up reported apart; ``fly_many`` reaches it by its address, the ``--scheduler`` path).  Printed: wall
+   times, the 1→2 worker speed-up, flights/s per worker against the plain loop (Dask's overhead), the CPU seconds
+   of each (workers, plus this process, which runs the local scheduler; less sensitive to other load than wall
+   time), and whether the three gave identical rows.
 2. ``mavplan sweep`` run as a program: once uninterrupted, once interrupted with SIGINT (Ctrl-C) when about 40 %
    of the flights are in flights.csv and then run again with ``--resume``; flights.csv and the table of the two
    are compared byte for byte.  The table of the uninterrupted run is printed.
@@ -37,6 +39,16 @@ def _timed(label: str, fn):
     return out, wall
 
 
+def _worker_cpu_s(client) -> float:
+    import psutil
+
+    def cpu() -> float:
+        t = psutil.Process().cpu_times()
+        return t.user + t.system
+
+    return sum(client.run(cpu).values())
+
+
 def engine_figures(n_seeds: int) -> list[dict]:
     import logging
 
@@ -51,32 +63,42 @@ def engine_figures(n_seeds: int) -> list[dict]:
     tasks = tasks_for([inp], SweepSettings(n_seeds, Range(0.0, 8.0), Range(0.0, 360.0), LEVELS))
     n = len(tasks)
     print(f"{n} flights of paper-2 ({n_seeds} seeds x {', '.join(LEVELS)}; wind uniform 0-8 m/s from 0-360 deg)")
-
-    def startup() -> None:
-        with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None,
-                          silence_logs=logging.ERROR) as c, Client(c):
-            pass
-
-    _, t_start = _timed("LocalCluster(2) start and stop alone", startup)
+    c0 = time.process_time()
     serial, t0 = _timed("plain loop, this process", lambda: fly_many(tasks, scheduler="serial"))
-    one, t1 = _timed("Dask LocalCluster, 1 worker", lambda: fly_many(tasks, workers=1))
-    two, t2 = _timed("Dask LocalCluster, 2 workers", lambda: fly_many(tasks, workers=2))
+    cpu0 = time.process_time() - c0
+    runs = {}
+    for w in (1, 2):
+        t_up = time.perf_counter()
+        with LocalCluster(n_workers=w, threads_per_worker=1, dashboard_address=None,
+                          silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+            t_up = time.perf_counter() - t_up
+            before, c_main = _worker_cpu_s(client), time.process_time()
+            out, wall = _timed(f"Dask LocalCluster, {w} worker(s) (started in {t_up:.1f} s, not counted)",
+                               lambda: fly_many(tasks, scheduler=cluster.scheduler_address))
+            cpu = _worker_cpu_s(client) - before + (time.process_time() - c_main)
+        runs[w] = (out, wall, cpu, t_up)
+    (one, t1, cpu1, up1), (two, t2, cpu2, up2) = runs[1], runs[2]
     rows = [[res.row_of(t.label, t.weather, r) for t, r in zip(tasks, out)] for out in (serial, one, two)]
     same = rows[0] == rows[1] == rows[2]
     sim_s = sum(getattr(r, "sim_time_s", 0.0) for r in serial)
-    print(f"  speed-up 1 -> 2 workers: {t1 / t2:.2f}x (goal >= 1.8)")
-    print(f"  flights/s per worker: plain loop {n / t0:.2f}, Dask 1 worker {n / t1:.2f} (overhead "
+    print(f"  speed-up 1 -> 2 workers (wall): {t1 / t2:.2f}x (goal >= 1.8)")
+    print(f"  flights/s per worker (wall): plain loop {n / t0:.2f}, Dask 1 worker {n / t1:.2f} (overhead "
           f"{100 * (t1 / t0 - 1):+.1f} %), Dask 2 workers {n / t2 / 2:.2f} per worker "
           f"(overhead {100 * (2 * t2 / t0 - 1):+.1f} %); goal <= 10 %")
-    print(f"  simulated {sim_s:.0f} s of flight; rows identical across the three runs: {same}")
-    return [
-        {"run": "plain_loop", "workers": 1, "flights": n, "wall_s": round(t0, 2), "flights_per_s_per_worker": round(n / t0, 3)},
-        {"run": "dask_local", "workers": 1, "flights": n, "wall_s": round(t1, 2), "flights_per_s_per_worker": round(n / t1, 3)},
-        {"run": "dask_local", "workers": 2, "flights": n, "wall_s": round(t2, 2),
-         "flights_per_s_per_worker": round(n / t2 / 2, 3)},
-        {"run": "cluster_startup", "workers": 2, "flights": 0, "wall_s": round(t_start, 2), "flights_per_s_per_worker": ""},
-        {"run": "rows_identical", "workers": "", "flights": n, "wall_s": "", "flights_per_s_per_worker": int(same)},
-    ]
+    print(f"  CPU seconds (workers + this process with the scheduler): plain loop {cpu0:.1f}, Dask 1 worker "
+          f"{cpu1:.1f} ({100 * (cpu1 / cpu0 - 1):+.1f} %), Dask 2 workers {cpu2:.1f} ({100 * (cpu2 / cpu0 - 1):+.1f} %)")
+    print(f"  simulated {sim_s:.0f} s of flight ({sim_s / cpu0:.0f}x real time per CPU second); rows identical "
+          f"across the three runs: {same}")
+
+    def row(run, w, wall, cpu, up=""):
+        return {"run": run, "workers": w, "flights": n, "wall_s": round(wall, 2), "cpu_s": round(cpu, 2),
+                "startup_s": up if up == "" else round(up, 2), "flights_per_s_per_worker": round(n / wall / w, 3),
+                "note": ""}
+
+    out_rows = [row("plain_loop", 1, t0, cpu0), row("dask_local", 1, t1, cpu1, up1), row("dask_local", 2, t2, cpu2, up2)]
+    out_rows.append({**row("rows_identical", 1, t0, cpu0), "wall_s": "", "cpu_s": "", "flights_per_s_per_worker": "",
+                     "workers": "", "note": f"identical={int(same)}"})
+    return out_rows
 
 
 def _sweep_cmd(out: Path, n_seeds: int, *extra: str) -> list[str]:
@@ -114,10 +136,11 @@ def cli_figures(out: Path, n_seeds: int) -> list[dict]:
           f"flights.csv identical: {same_rows}; table identical: {same_table}")
     print()
     print((whole / "table.txt").read_text())
+    blank = {"cpu_s": "", "startup_s": "", "flights_per_s_per_worker": ""}
     return [
-        {"run": "cli_uninterrupted", "workers": 2, "flights": n, "wall_s": round(t_whole, 2), "flights_per_s_per_worker": ""},
-        {"run": "cli_interrupted_resumed", "workers": 2, "flights": n, "wall_s": round(t_cut, 2),
-         "flights_per_s_per_worker": f"kept {kept}; rows identical {int(same_rows)}; table identical {int(same_table)}"},
+        {"run": "cli_uninterrupted", "workers": 2, "flights": n, "wall_s": round(t_whole, 2), **blank, "note": ""},
+        {"run": "cli_interrupted_resumed", "workers": 2, "flights": n, "wall_s": round(t_cut, 2), **blank,
+         "note": f"kept {kept} at the interrupt; rows identical {int(same_rows)}; table identical {int(same_table)}"},
     ]
 
 
