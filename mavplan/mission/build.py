@@ -119,7 +119,8 @@ def _takeoff(scenario: Scenario, o: MissionOptions, sel: Selection, out: _Items)
     """Add NAV_TAKEOFF; return the lead-in points (3, 3) and the corners flown before the lead-in.
 
     For ArduPilot the take-off item has no position: ArduPlane ignores its lat/lon (``Plane::do_takeoff``,
-    ArduPlane/commands_logic.cpp) and climbs straight ahead from home.  A position at home would, for a
+    ArduPlane/commands_logic.cpp) and climbs straight ahead from home, and QGroundControl's ArduPilot
+    metadata gives NAV_TAKEOFF an altitude only (src/FirmwarePlugin/APM/APM-MavCmdInfoCommon.json).  A position at home would, for a
     start 20 m high or more, coincide with the start point, and a flight begun at the start would then fly
     out to the first lead-in point and back.  PX4 uses the position as the climb's course, so it keeps it.
     """
