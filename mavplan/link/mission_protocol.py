@@ -11,8 +11,9 @@ item), plus up to ``retries`` early resends of the last item 250 ms apart in cas
 A retry is spent only by silence: any answer from the vehicle in the transaction (a request, an item, an
 INVALID_SEQUENCE ack) restarts the count, because the spec makes out-of-sequence traffic recoverable.  A
 MISSION_ACK with any other error ends the operation with that result's own message (``MISSION_RESULTS``),
-except once the last item has been *re-sent*: the vehicle may have closed the transfer already (its final
-ACK lost), and ArduPilot answers any item outside a transfer with MAV_MISSION_ERROR
+except once the last item has been *re-sent* (on a timeout or for a duplicate request): the vehicle may have
+closed the transfer already (its final ACK lost), and ArduPilot answers any item outside a transfer with
+MAV_MISSION_ERROR
 (``GCS_MAVLINK::handle_mission_item`` in ``libraries/GCS_MAVLink/GCS_Common.cpp``), so such a NACK is not a
 refusal: the upload ends unacknowledged and the read-back decides (``UploadOutcome.late_nack``).
 
@@ -189,7 +190,7 @@ def upload_items(link: VehicleLink, items: tuple[MissionItem, ...], mission_type
     link.send(count_msg)
     highest = -1           # highest seq the vehicle asked for
     last_sent = -1
-    last_resent = False    # the last item went out again on a timeout, after the vehicle asked for it
+    last_sends = 0         # how often the last item went out (answers to duplicate requests, timeouts)
     resent_now = False     # the latest item we sent was a timeout resend, not an answer to a request
     retries = resends = requests = quick = 0
     now = time.monotonic()
@@ -224,7 +225,7 @@ def upload_items(link: VehicleLink, items: tuple[MissionItem, ...], mission_type
             if highest < 0:
                 link.send(count_msg)
             else:
-                last_resent = last_resent or last_sent == n - 1
+                last_sends += last_sent == n - 1
                 resent_now = True
                 _send(link, msgs[last_sent], what, f"item {last_sent}/{n}")
             continue
@@ -238,7 +239,8 @@ def upload_items(link: VehicleLink, items: tuple[MissionItem, ...], mission_type
             _send(link, msgs[seq], what, f"item {seq}/{n}")
             requests += 1
             last_sent = seq
-            last_resent = resent_now = False
+            last_sends += seq == n - 1
+            resent_now = False
             retries = quick = 0
             now = time.monotonic()
             silence_deadline = now + timeouts.default_s
@@ -262,7 +264,7 @@ def upload_items(link: VehicleLink, items: tuple[MissionItem, ...], mission_type
                 retries = 0   # recoverable (spec): the vehicle heard us and will re-request
                 silence_deadline = time.monotonic() + timeouts.default_s
                 continue
-            if highest == n - 1 and last_resent:
+            if highest == n - 1 and last_sends > 1:
                 # the vehicle may have closed the transfer (its final ACK lost) and refuses the re-sent item
                 # as one outside any transfer (ArduPilot: MAV_MISSION_ERROR): not a refusal; read back
                 return UploadOutcome(False, resends, requests, time.monotonic() - t0, late_nack=result)
@@ -286,6 +288,7 @@ def download_items(link: VehicleLink, mission_type: int, timeouts: Timeouts = Ti
     retries = 0
     deadline = time.monotonic() + timeouts.default_s
     count = -1
+    errors = 0      # MAV_MISSION_ERROR answers since the last progress
     items: list[MissionItem] = []
     last_progress = time.monotonic()
 
@@ -316,6 +319,7 @@ def download_items(link: VehicleLink, mission_type: int, timeouts: Timeouts = Ti
             if count >= 0:
                 continue  # a duplicate answer to a resent REQUEST_LIST
             count = int(msg.count)
+            errors = 0
             retries = 0
             last_progress = time.monotonic()
             if count == 0:
@@ -327,6 +331,7 @@ def download_items(link: VehicleLink, mission_type: int, timeouts: Timeouts = Ti
             if int(msg.seq) != len(items):
                 continue  # out of sequence: dropped; the right one is re-requested on timeout
             items.append(item_from_message(msg))
+            errors = 0
             if legacy is not None and mtype == "MISSION_ITEM":
                 legacy.add(len(items) - 1)
             last_progress = time.monotonic()
@@ -340,8 +345,15 @@ def download_items(link: VehicleLink, mission_type: int, timeouts: Timeouts = Ti
             result = int(msg.type)
             if result in (MISSION_ACCEPTED, MISSION_INVALID_SEQUENCE):
                 continue  # stale, or recoverable: re-requested on timeout
-            if result == MISSION_ERROR and count < 0:
-                continue  # ArduPilot never answers REQUEST_LIST so: a late answer to an item re-sent in an upload
+            if result == MISSION_ERROR and errors < 2:
+                # likely a late answer to an upload's re-sent or duplicated item (ArduPilot answers ERROR for
+                # items outside a transfer); ask again at once, and believe only a third ERROR in a row
+                errors += 1
+                if count < 0:
+                    link.send(req_list)
+                else:
+                    request(len(items))
+                continue
             where = "the mission list" if count < 0 else f"item {len(items)}/{count}"
             raise _nack(what, result, where)
     link.send(link.mav.mission_ack_encode(link.target_system, link.target_component, MISSION_ACCEPTED,

@@ -213,3 +213,19 @@ def test_a_late_error_ack_arriving_before_the_read_backs_count_does_not_fail_it(
         report = upload_mission(link, NEW, FAST)
         link.close()
     assert v.sent == 1 and report.verified == {"mission": 30}
+
+
+def test_lost_final_ack_when_the_last_item_went_out_twice_for_a_duplicated_request():
+    """The re-sent last item can also be the answer to a duplicated request (seen at 10 % loss, seed 53)."""
+    class Doubling(FakeVehicle):
+        def _request(self):
+            super()._request()
+            if self.request_i == self.rx_count - 1:
+                super()._request()
+
+    with Doubling.udp(replace(QUICK, lose_final_acks=1), mission=OLD.items) as v:
+        link = connect(v.url, heartbeat_timeout_s=3)
+        report = upload_mission(link, NEW, replace(FAST, item_s=5.0))   # no timeout resend: only the duplicate
+        link.close()
+    assert report.verified == {"mission": 30} and v.errors_outside_transfer >= 1
+    assert any("re-sent last item" in n for n in report.notes)
