@@ -11,6 +11,10 @@ from __future__ import annotations
 
 import argparse
 
+from mavplan.errors import InputError, ValidationFailed
+from mavplan.sweep.campaign import SweepSettings, check_threshold, load_input, run_sweep
+from mavplan.sweep.draws import WIND_MAX_M_S, parse_levels, parse_range
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sweep", help="fly many seeded flights (Dask) and estimate P(enter a box)",
@@ -55,10 +59,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mavplan.errors import InputError, ValidationFailed
-    from mavplan.sweep.campaign import SweepSettings, check_threshold, load_input, run_sweep
-    from mavplan.sweep.draws import WIND_MAX_M_S, parse_levels, parse_range
-
     if args.seeds < 1:
         raise InputError(f"--seeds must be >= 1, got {args.seeds}")
     if args.workers is not None and args.workers < 1:

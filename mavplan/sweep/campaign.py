@@ -19,6 +19,12 @@ from typing import Any
 import numpy as np
 
 from mavplan.core.files import write_atomic
+from mavplan.flight.fly import params_from
+from mavplan.io.mission_file import read_mission
+from mavplan.io.parm import read_params
+from mavplan.mission.build import build_mission, load_saved_plan
+from mavplan.plan.solve import plan
+from mavplan.plot.sweep_plot import clearance_histograms, worst_tracks
 from mavplan.core.scenario import Scenario, load_scenario
 from mavplan.errors import InputError
 from mavplan.mission.items import Mission
@@ -52,9 +58,6 @@ class SweepSettings:
 def load_input(path: str | Path, *, scenario_file: str | None = None, params_file: str | None = None,
                time_limit_s: float = 60.0) -> SweepInput:
     """A scenario (.toml: planned, then the default mission), a plan.json, or a mission file with ``scenario_file``."""
-    from mavplan.mission.build import build_mission, load_saved_plan
-    from mavplan.plan.solve import plan
-
     path = Path(path)
     suffix = path.suffix.lower()
     replay = [str(path)]
@@ -70,15 +73,10 @@ def load_input(path: str | Path, *, scenario_file: str | None = None, params_fil
     else:
         if not scenario_file:
             raise InputError(f"{path}: a mission file needs --scenario S.toml (the boxes, start and goal it flies)")
-        from mavplan.io.mission_file import read_mission
-
         scenario = load_scenario(scenario_file)
         mission = read_mission(path)
         replay += ["--scenario", str(scenario_file)]
     if params_file:
-        from mavplan.flight.fly import params_from
-        from mavplan.io.parm import read_params
-
         params = read_params(params_file)
         try:
             params_from(params)
@@ -183,8 +181,6 @@ def run_sweep(inputs: list[SweepInput], settings: SweepSettings, out: str | Path
 
 def _pictures(out: Path, inputs: list[SweepInput], tasks: list[FlightTask], rows: list[dict[str, str]],
               settings: SweepSettings, by_label: dict[str, SweepInput], scheduler: str | None) -> None:
-    from mavplan.plot.sweep_plot import clearance_histograms, worst_tracks
-
     write_atomic(out / "clearance.png", clearance_histograms(rows, [i.label for i in inputs], settings.levels),
                  force=True)
     task_of = {_key(t): t for t in tasks}
