@@ -20,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sweep", help="fly many seeded flights (Dask) and estimate P(enter a box)",
                        description="Fly each mission on --seeds seeded wind and turbulence draws per turbulence "
                        "level, on a local Dask cluster (one worker per core) or an existing one, and print per "
-                       "scenario and level: flights, entered a box, P(enter) with its 95%% Clopper-Pearson "
+                       "scenario and level: flights, entered a box, P(enter) with its 95% Clopper-Pearson "
                        "interval, clearance p1/p5/median, goal miss p95 and the worst seed.")
     p.add_argument("inputs", nargs="+", metavar="MISSION",
                    help="scenario (.toml: planned first), plan.json, or .waypoints/.plan with --scenario")
