@@ -70,6 +70,11 @@ class MissionBuild:
     loiter_radius_m: float | None = None
     param_notes: tuple[str, ...] = ()
 
+    def __post_init__(self) -> None:
+        flown = np.array(self.flown_m, dtype=float)  # a read-only copy
+        flown.flags.writeable = False
+        object.__setattr__(self, "flown_m", flown)
+
 
 class _Items:
     """Accumulates mission items and their seq numbers."""

@@ -39,6 +39,12 @@ class Selection:
     points_m: np.ndarray
     deviation_m: np.ndarray
 
+    def __post_init__(self) -> None:
+        for name in ("path_m", "t_s", "index", "points_m", "deviation_m"):  # read-only copies
+            arr = np.array(getattr(self, name), dtype=int if name == "index" else float)
+            arr.flags.writeable = False
+            object.__setattr__(self, name, arr)
+
 
     @property
     def cruise_m_s(self) -> float:

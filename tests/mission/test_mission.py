@@ -574,3 +574,10 @@ def test_fence_holds_polygon_outlines_and_cylinder_circles_and_leaves_out_what_i
     assert any("obstacles[3] (shed) left out" in n for n in build.notes)
     plan = json.loads(write_plan(build.mission))["geoFence"]
     assert len(plan["circles"]) == 1 and len(plan["polygons"]) == 2
+
+
+def test_the_arrays_of_a_build_are_read_only():
+    build = plan_mission(*swerve())
+    for arr in (build.flown_m, build.selection.path_m, build.selection.index, build.selection.points_m):
+        with pytest.raises(ValueError, match="read-only"):
+            arr[0] = 0
