@@ -268,8 +268,19 @@ class MavutilTransport:
             if self._stream and len(data) < _READ_MAX:
                 break
         if not out and self.endpoint.kind == "tcpin" and self.mavfile.fd == fd and fd != self.mavfile.listen.fileno():
-            self._peer_closed()  # readable, yet nothing to read: the client left (mavtcpin does not notice)
+            # readable, yet nothing to read: the client left (mavtcpin does not notice).  Go back to listening,
+            # as SITL's TCP port does, so the next client is accepted; this one's transfer has ended.
+            self._drop_tcp_client()
+            self._peer_closed()
         return bytes(out)
+
+    def _drop_tcp_client(self) -> None:
+        mf = self.mavfile
+        try:
+            mf.port.close()
+        except (OSError, AttributeError):
+            pass
+        mf.port, mf.fd = None, mf.listen.fileno()
 
     def close(self) -> None:
         try:

@@ -134,3 +134,10 @@ def test_serial_device_with_baud_over_a_pty():
     with FakeVehicle(FdTransport(master, "pty"), QUICK) as v:
         _upload_through(f"{path}:57600", v, "mavserial")
     os.close(slave)
+
+
+def test_a_tcp_server_accepts_the_next_client_after_one_leaves_like_sitl_5760():
+    """A fake (or any tcpin: end) keeps serving: upload, disconnect, connect again, upload again."""
+    with FakeVehicle.tcp(QUICK) as v:
+        for _ in range(3):
+            _upload_through(v.url, v, "mavtcp")
