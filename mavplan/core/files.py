@@ -64,7 +64,7 @@ def read_json(path: str | Path, what: str) -> Any:
     except json.JSONDecodeError as exc:
         raise InputError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
     except RecursionError:
-        raise InputError(f"{path}: JSON nested too deeply to be a {what} file") from None
+        raise InputError(f"{path}: JSON nested too deeply (not a valid {what} file)") from None
     except ValueError as exc:  # e.g. a number the float parser refuses
         raise InputError(f"{path}: malformed JSON: {exc}") from None
 
