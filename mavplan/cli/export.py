@@ -140,7 +140,7 @@ def mission_from_args(args: argparse.Namespace, scenario: Scenario, traj: Trajec
         sel = build.selection
         print(f"{scenario.name}: mission of {len(build.mission.items)} items, {len(sel.index)} plan waypoints, "
               f"legs within {float(sel.deviation_m.max()):.2f} m of the plan, "
-              f"{build.min_leg_clearance_m:.2f} m from the nearest box")  # a result: stdout (notes: stderr)
+              f"{build.min_leg_clearance_m:.2f} m from the nearest obstacle")  # a result: stdout (notes: stderr)
     return build.mission
 
 

@@ -31,7 +31,7 @@ from mavplan.mission.fences import build_fence, fence_items
 from mavplan.mission.home import AUTOPILOTS, has_home_row
 from mavplan.mission.items import home_item
 from mavplan.mission.legs import (added_leg_blocker, box_label, grown_pieces, leg_hit, real_solid_hit, ring_conflict,
-                                  ring_solid_hit)
+                                  ring_solid_hit, solid_clearance_m)
 from mavplan.mission.manoeuvres import default_loiter_radius_m, landing_approach, lead_in, loiter_circle
 from mavplan.mission.options import END_BEHAVIOURS, MissionOptions
 from mavplan.mission.params import ardupilot_params, param_notes
@@ -57,8 +57,8 @@ class MissionBuild:
     ``flown_m`` (F, 3): the ENU corners of the straight legs the mission flies (take-off climb, lead-in,
     plan waypoints, landing), all checked against the inflated boxes.  ``notes``: one-line remarks for the
     user (e.g. a box left out of the fence).  ``min_leg_clearance_m``: smallest distance from a flown leg
-    to a *real* box.  ``param_notes``: why a parameter lies outside ArduPilot's documented range (for the
-    ``.parm`` comment).
+    to a *real* obstacle (box, polygon or cylinder).  ``param_notes``: why a parameter lies outside
+    ArduPilot's documented range (for the ``.parm`` comment).
     """
 
     mission: mi.Mission
@@ -258,8 +258,8 @@ def plan_mission(scenario: Scenario, traj: Trajectory, options: MissionOptions =
         solid = real_solid_hit(scenario, a, b)
         if solid is not None:
             raise UnsafePlanError(f"mission leg {np.round(a, 2).tolist()} → {np.round(b, 2).tolist()} enters {solid}")
-    clearance = min((segment_distance(a, b, box) for a, b in zip(flown_m[:-1], flown_m[1:])
-                     for box in scenario.obstacles), default=math.inf)
+    clearance = min(min((segment_distance(a, b, box) for a, b in zip(flown_m[:-1], flown_m[1:])
+                         for box in scenario.obstacles), default=math.inf), solid_clearance_m(scenario, flown_m))
     return MissionBuild(mission=mission, selection=sel, flown_m=flown_m, notes=tuple(notes),
                         min_leg_clearance_m=clearance,
                         loiter_center_m=None if loiter_center is None else tuple(float(v) for v in loiter_center),

@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import shapely
+from shapely.ops import unary_union
 
 from mavplan.core.geometry import points_distance, segment_intersects_box
 from mavplan.core.scenario import Box, Scenario
@@ -125,3 +127,25 @@ def ring_solid_hit(center: np.ndarray, r: float, z: float, pieces: tuple[tuple[s
         if hit is not None:
             return hit
     return None
+
+
+def solid_clearance_m(scenario: Scenario, flown_m: np.ndarray, step_m: float = 0.25) -> float:
+    """Smallest distance from the legs through ``flown_m`` (F, 3) to a real solid of ``scenario`` (inf: none).
+
+    Exact per point (the horizontal distance to the footprint and the height above or below it, combined),
+    at points every ``step_m`` along the legs: within ``step_m / 2`` of the exact smallest distance.
+    """
+    if not scenario.solids or len(flown_m) < 2:
+        return math.inf
+    pts = [flown_m[:1]]
+    for a, b in zip(flown_m[:-1], flown_m[1:]):
+        n = max(1, int(math.ceil(float(np.linalg.norm(b - a)) / step_m)))
+        pts.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
+    p = np.vstack(pts)
+    best = math.inf
+    for solid in scenario.solids:
+        foot = unary_union([shapely.Polygon(piece.xy_m) for piece in solid.pieces])
+        dh = shapely.distance(foot, shapely.points(p[:, :2]))
+        dz = np.maximum(np.maximum(solid.z_min_m - p[:, 2], p[:, 2] - solid.z_max_m), 0.0)
+        best = min(best, float(np.min(np.hypot(dh, dz))))
+    return best

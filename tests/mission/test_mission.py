@@ -581,3 +581,19 @@ def test_the_arrays_of_a_build_are_read_only():
     for arr in (build.flown_m, build.selection.path_m, build.selection.index, build.selection.points_m):
         with pytest.raises(ValueError, match="read-only"):
             arr[0] = 0
+
+
+def test_leg_clearance_counts_polygon_and_cylinder_obstacles():
+    from mavplan.core.shapes import cylinder
+
+    scenario, traj = swerve()
+    alone = dataclasses.replace(scenario, obstacles=())
+    assert plan_mission(alone, traj).min_leg_clearance_m == math.inf
+    # a mast 7 m below the first leg's path (the path runs east at 10 m height from the origin)
+    mast = cylinder((30.0, -12.0), 5.0, 0.0, 5.0, name="mast")
+    build = plan_mission(dataclasses.replace(alone, solids=(mast,)), traj)
+    dense = np.vstack([a + (b - a) * s for a, b in _legs(build.flown_m) for s in np.linspace(0, 1, 400)[:, None]])
+    dh = np.maximum(np.hypot(dense[:, 0] - 30.0, dense[:, 1] + 12.0) - 5.0, 0.0)  # the exact circle
+    exact = float(np.min(np.hypot(dh, np.maximum(dense[:, 2] - 5.0, 0.0))))
+    assert 10.0 < exact < 13.0
+    assert build.min_leg_clearance_m == pytest.approx(exact, abs=0.2)  # (pieces circumscribe the circle)
