@@ -96,12 +96,12 @@ class NodeLP:
         self.n_base = self.h.getNumRow()
         self._set_sectors(sectors)
 
-    def relax(self, lo: np.ndarray, hi: np.ndarray, basis=None,  # noqa: ANN001
-              sectors: tuple[tuple[int, int], ...] = ()):  # noqa: ANN201
+    def relax(self, lo: np.ndarray, hi: np.ndarray, sectors: tuple[tuple[int, int], ...] = ()):  # noqa: ANN201
         """Least cost within position bounds lo, hi (N+1, len(axes)) and ``sectors`` ((k, j): step k in heading
-        sector j): (cost, solution x (n_cols,), basis), or None when HiGHS proves it infeasible; (0, None, None)
-        when HiGHS could not decide, even from scratch.  ``basis`` (the parent node's) is a warm start, used
-        when it still fits the LP's rows."""
+        sector j): (cost, solution x (n_cols,)), or None when HiGHS proves it infeasible; (0, None) when HiGHS
+        could not decide, even from scratch.  HiGHS starts from the basis of the LP it solved last (a sibling or
+        the parent, in the search's order): measured twice as fast as setting the parent's stored basis, whose
+        new factorisation costs more than the iterations it saves."""
         if np.any(lo > hi + 1e-9):
             return None
         lo = np.asarray(lo, float).reshape(self.n + 1, len(self.axes))
@@ -110,8 +110,6 @@ class NodeLP:
             cols = self.lay.pos_cols(i)
             self.h.changeColsBounds(len(cols), cols, lo[:, b], hi[:, b])
         self._set_sectors(tuple(sectors))
-        if basis is not None and len(basis.row_status) == self.h.getNumRow():
-            self.h.setBasis(basis)
         while True:
             r = self._run()
             if r is None or r[1] is None or not self.xy:
@@ -129,8 +127,8 @@ class NodeLP:
             st = self.h.getModelStatus()
             if st == highspy.HighsModelStatus.kOptimal:
                 x = np.asarray(self.h.getSolution().col_value, float)
-                return float(self.h.getInfo().objective_function_value), x, self.h.getBasis()
+                return float(self.h.getInfo().objective_function_value), x
             if st == highspy.HighsModelStatus.kInfeasible:  # the simplex proves it with a dual ray
                 return None
             self.h.clearSolver()  # numerical trouble: retry from scratch
-        return 0.0, None, None
+        return 0.0, None

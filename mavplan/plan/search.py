@@ -58,7 +58,7 @@ class _Node:
     sectors: tuple = field(compare=False)
     costs: list = field(compare=False)
     xs: list = field(compare=False)
-    bases: list = field(compare=False)
+    xy: tuple | None = field(compare=False, default=None)  # the coupled x/y LP's (cost, x), when needed
 
 
 @dataclass
@@ -98,7 +98,7 @@ def _root_bound(p0: np.ndarray, v0: np.ndarray, goal: np.ndarray, K: int, dt: fl
 
 def _violation(scenario: Scenario, boxes_lohi: list[tuple[np.ndarray, np.ndarray]], pos: np.ndarray,
                segments: frozenset[tuple[int, int]], lim: env.Limits,
-               vel: np.ndarray) -> tuple[str, int, int] | None:
+               vel: np.ndarray, sectors: tuple = ()) -> tuple[str, int, int] | None:
     """The worst offence of positions and velocities (N+1, 3): ("step", k, b) inside an inflated box,
     ("seg", k, b) a segment not beyond one common face, ("speed", k, −1) too slow."""
     best = None
@@ -126,8 +126,10 @@ def _violation(scenario: Scenario, boxes_lohi: list[tuple[np.ndarray, np.ndarray
             return ("seg", k, b)
     if lim.speed_min_xy_m_s is not None:
         short = env.speed_shortfall(lim, vel[:, :2])
-        k = int(np.argmax(short))
-        if short[k] > 1e-6:
+        slow = np.nonzero(short > 1e-6)[0]
+        if slow.size:  # the slow step with the fewest sectors left (the cheapest branching), then the slowest
+            k = min((int(k) for k in slow),
+                    key=lambda k: (len(env.sector_candidates(lim, vel[0, :2], sectors, k)), -short[k]))
             return ("speed", k, -1)
     return None
 
@@ -142,9 +144,8 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
     base = forward_bounds(scenario).intersect(box_bounds(scenario))
     goal = np.asarray(scenario.goal_pos_m, float)
     lim = env.limits(scenario)
-    comps = [(0, 1), (2,)] if lim.coupled else [(0,), (1,), (2,)]
-    comp_of = {i: c for c, axes in enumerate(comps) for i in axes}
-    lps = [NodeLP(scenario, axes, base, arc_cuts) for axes in comps]
+    lps = [NodeLP(scenario, (i,), base, arc_cuts) for i in range(3)]
+    xy_lp = NodeLP(scenario, (0, 1), base, arc_cuts) if lim.coupled else None
     boxes = scenario.inflated_obstacles
     boxes_lohi = [(np.asarray(bx.min_m, float), np.asarray(bx.max_m, float)) for bx in boxes]
     n = scenario.planner.n_steps
@@ -157,29 +158,56 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
     counter = 0
     unknown = False
 
-    def unpack(xs: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def unpack(xs: list, xy: tuple | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(pos (N+1, 3), vel (N+1, 3), acc (N, 3)) of a node's solutions."""
-        parts = [lps[comp_of[i]].lay.unpack(xs[comp_of[i]], i) for i in range(3)]
+        parts = [xy_lp.lay.unpack(xy[1], i) if xy is not None and i < 2 else lps[i].lay.unpack(xs[i], i)
+                 for i in range(3)]
         return tuple(np.stack([p[j] for p in parts], axis=1) for j in range(3))  # type: ignore[return-value]
 
-    def evaluate(K: int, lo: np.ndarray, hi: np.ndarray, sectors: tuple, costs: list, xs: list, bases: list,
-                 redo: tuple[int, ...]) -> _Node | None:
+    def coupling_holds(xs: list) -> bool:
+        """True when the separate x and y optima keep the horizontal envelope (then they solve the x/y LP)."""
+        _, vel, acc = unpack(xs, None)
+        if env.polygon_violations(lim, vel[:, :2], acc[:, :2]):
+            return False
+        return lim.speed_min_xy_m_s is None or float(np.max(env.speed_shortfall(lim, vel[:, :2]))) <= 1e-6
+
+    def evaluate(K: int, lo: np.ndarray, hi: np.ndarray, sectors: tuple, parent: _Node | None,
+                 redo: tuple[int, ...], new_sector: bool = False) -> _Node | None:
+        """Solve the LPs of the axes ``redo`` (and the x/y LP when it is needed) of a node; None when pruned.
+
+        With a horizontal envelope the x and y LPs are solved apart first (a relaxation of the coupled LP); if
+        their optima keep the envelope they are the coupled optimum, else (or with sectors) the x/y LP is solved.
+        """
         nonlocal counter, unknown
-        costs, xs, bases = list(costs), list(xs), list(bases)
-        for c in redo:
-            axes = list(comps[c])
-            r = lps[c].relax(lo[:, axes], hi[:, axes], bases[c], sectors if lps[c].xy else ())
+        if parent is None:
+            costs, xs, xy = [0.0] * 3, [None] * 3, None
+        else:
+            costs, xs, xy = list(parent.costs), list(parent.xs), parent.xy
+        sep = [i for i in redo if not (sectors and i < 2)]  # with sectors only the x/y LP knows the node
+        for i in sep:
+            r = lps[i].relax(lo[:, i], hi[:, i])
             if r is None:
                 return None
-            costs[c], xs[c], bases[c] = r
-            if xs[c] is None:
+            costs[i], xs[i] = r
+            if xs[i] is None:
                 unknown = True
                 return None
-        lb = float(sum(costs))
+        if xy_lp is not None and (new_sector or any(i < 2 for i in redo)):
+            if not sectors and coupling_holds(xs):
+                xy = None
+            else:
+                r = xy_lp.relax(lo[:, :2], hi[:, :2], sectors)
+                if r is None:
+                    return None
+                if r[1] is None:
+                    unknown = True
+                    return None
+                xy = r
+        lb = float(costs[2] + (xy[0] if xy is not None else costs[0] + costs[1]))
         if lb >= ub - rel_gap * max(abs(ub), 1e-9):
             return None
         counter += 1
-        return _Node(lb, -counter, K, lo, hi, sectors, costs, xs, bases)  # ties: newest (deepest) first
+        return _Node(lb, -counter, K, lo, hi, sectors, costs, xs, xy)  # ties: newest (deepest) first
 
     # One root per arrival step, evaluated lazily: first with the closed-form bound of ``_root_bound``, and
     # with its LPs only when the search reaches it, so steps whose bound exceeds the incumbent cost nothing.
@@ -188,21 +216,21 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         if np.any(goal < base.pos_lo_m[K] - 1e-9) or np.any(goal > base.pos_hi_m[K] + 1e-9):
             continue
         counter += 1
-        heapq.heappush(heap, _Node(_root_bound(p0, v0, goal, K, dt), -counter, K, None, None, (), [], None, []))
+        heapq.heappush(heap, _Node(_root_bound(p0, v0, goal, K, dt), -counter, K, None, None, (), [], None))
+        # (xs None: a root not yet evaluated)
 
     def evaluate_root(K: int) -> _Node | None:
         lo, hi = base.pos_lo_m.copy(), base.pos_hi_m.copy()
         lo[K], hi[K] = goal, goal
         if force_faces(scenario, lo, hi) is None:
             return None
-        m = len(comps)
-        return evaluate(K, lo, hi, (), [0.0] * m, [None] * m, [None] * m, tuple(range(m)))
+        return evaluate(K, lo, hi, (), None, (0, 1, 2))
 
     def expand(node: _Node) -> list[_Node] | None:
         """The children of ``node``, or None when its relaxation is a plan (then the incumbent is updated)."""
         nonlocal ub, best_acc, best_K, first
-        pos, vel, acc = unpack(node.xs)
-        bad = _violation(scenario, boxes_lohi, pos, segments, lim, vel)
+        pos, vel, acc = unpack(node.xs, node.xy)
+        bad = _violation(scenario, boxes_lohi, pos, segments, lim, vel, node.sectors)
         if bad is None:
             cost = float(np.sum(np.abs(acc)))
             if cost < ub:
@@ -215,10 +243,8 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         kind, k, b = bad
         children = []
         if kind == "speed":
-            xy = comp_of[0]
             for j in env.sector_candidates(lim, v0[:2], node.sectors, k):
-                child = evaluate(node.K, node.lo, node.hi, node.sectors + ((k, j),), node.costs, node.xs,
-                                 node.bases, (xy,))
+                child = evaluate(node.K, node.lo, node.hi, node.sectors + ((k, j),), node, (), new_sector=True)
                 if child is not None:
                     children.append(child)
             return children
@@ -237,7 +263,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
                     hi[kk, i] = min(hi[kk, i], face)
             if any(lo[kk, i] > hi[kk, i] + 1e-9 for kk in ks):
                 continue
-            child = evaluate(node.K, lo, hi, node.sectors, node.costs, node.xs, node.bases, (comp_of[i],))
+            child = evaluate(node.K, lo, hi, node.sectors, node, (i,))
             if child is not None:
                 children.append(child)
         return children
@@ -246,9 +272,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         return node.lb >= ub - rel_gap * max(abs(ub), 1e-9)
 
     nodes = 0
-    node_bytes = 8 * (2 * 3 * (n + 1) + 3 * (4 * n + 2)) + 3 * 12 * (6 * n + 2)  # bounds, solutions, bases
-    if lim.coupled:
-        node_bytes += 12 * 3 * (n + 1) * 4  # the x/y LP's envelope rows in its basis
+    node_bytes = 8 * (2 * 3 * (n + 1) + 5 * (4 * n + 2))  # bounds, solutions (per axis and x/y)
     since_dive = DIVE_EVERY
     stopped = False
     last_report = -math.inf

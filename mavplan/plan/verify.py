@@ -7,6 +7,8 @@ Checked, with small numerical tolerances (HiGHS's feasibility tolerance is 1e-6 
   *real* box (exact tests of ``mavplan.core.geometry``);
 - the dynamics (eq. 14) reproduce ``pos_m`` and ``vel_m_s`` from the start state and ``acc_m_s2``;
 - |v_i| ≤ V_max, |a_i| ≤ a_max_i per axis; floor and ceiling at the steps and along the arcs;
+- with an envelope, every step's velocity inside it (|v_xy| within the airspeeds, v_z within climb/sink) and
+  every |a_xy| ≤ g·tan(bank);
 - step ``arrival_step`` is on the goal.
 
 ``verify`` returns a ``Report`` listing the problems (empty: safe); ``check`` raises ``UnsafePlanError``.
@@ -21,7 +23,7 @@ import numpy as np
 from mavplan.errors import UnsafePlanError
 from mavplan.core.geometry import arc_intersects_box, points_inside, segment_intersects_box
 from mavplan.core.obstacles import plan_problems
-from mavplan.core.scenario import Scenario
+from mavplan.core.scenario import Scenario, envelope_problem
 from mavplan.core.trajectory import Trajectory
 from mavplan.plan.bounds import initial_state
 
@@ -61,6 +63,28 @@ def _arc_z_extremes(p0: float, v0: float, a: float, dt: float) -> tuple[tuple[fl
     return min(pts), max(pts)
 
 
+def envelope_problems(scenario: Scenario, vel: np.ndarray, acc: np.ndarray) -> list[str]:
+    """The first step at which velocities (N+1, 3) leave the vehicle's envelope, and the first acceleration
+    (N, 3) beyond its bank limit (``envelope_problem`` of ``mavplan.core.scenario``, the start's check)."""
+    veh = scenario.vehicle
+    out = []
+    if not veh.has_envelope:
+        return out
+    for k in range(vel.shape[0]):
+        why = envelope_problem(veh, vel[k])
+        if why is not None:
+            out.append(f"step {k}: {why}")
+            break
+    amax = veh.turn_accel_max_m_s2
+    if amax is not None and acc.shape[0]:
+        ah = np.hypot(acc[:, 0], acc[:, 1])
+        k = int(np.argmax(ah))
+        if ah[k] > amax * (1 + LIMIT_TOL) + 1e-9:
+            out.append(f"step {k}: horizontal acceleration {ah[k]:.4f} m/s² exceeds g·tan(bank_max_deg "
+                       f"{veh.bank_max_deg:g}) = {amax:.4f}")
+    return out
+
+
 def verify(scenario: Scenario, traj: Trajectory) -> Report:
     """Check ``traj`` against ``scenario``; see the module docstring for what is checked."""
     pl = scenario.planner
@@ -95,6 +119,7 @@ def verify(scenario: Scenario, traj: Trajectory) -> Report:
     if np.any(over > 0):
         k, i = np.unravel_index(np.argmax(over), acc.shape)
         problems.append(f"acceleration {acc[k, i]:.4f} m/s² on axis {'xyz'[i]} at step {k} exceeds {amax[i]}")
+    problems += envelope_problems(scenario, vel, acc)
 
     arc_cuts: list[tuple[int, float, int]] = []
     fl, ce = pl.floor_z_m, pl.ceiling_z_m
