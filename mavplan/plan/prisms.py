@@ -25,17 +25,16 @@ from typing import Callable
 
 import numpy as np
 from scipy import sparse
-from shapely.geometry import Polygon
-from shapely.geometry import box as shapely_box
 
 from mavplan.core.obstacles import label, plan_problems
-from mavplan.core.scenario import Box, Scenario
+from mavplan.core.scenario import Scenario
 from mavplan.core.shapes import Prism
 from mavplan.core.trajectory import Trajectory
-from mavplan.errors import InfeasibleError, MavplanError, NoSolutionError, UnsafePlanError
+from mavplan.errors import InfeasibleError, NoSolutionError, UnsafePlanError
 from mavplan.plan import model as milp
 from mavplan.plan import solve, verify
 from mavplan.plan.layout import FACES
+from mavplan.plan.prism_bounds import box_plan, lower_bound
 
 MAX_LAZY_ROUNDS = solve.MAX_LAZY_ROUNDS
 WARM_FRACTION = 0.25
@@ -164,53 +163,6 @@ def arrival_bound_row(scenario: Scenario, model: milp.Model) -> milp.Model:
                    row_hi=np.append(model.row_hi, np.inf))
 
 
-def _inner_box(piece: Prism, d: float) -> Box | None:
-    """An axis-aligned box inside ``piece`` grown by ``d`` (the bounding box scaled about the centroid until it
-    fits, by bisection), with no margin of its own; None when it is thinner than a millimetre."""
-    grown = Polygon(piece.xy_m).buffer(d, join_style="mitre", mitre_limit=1e3) if d > 0 else Polygon(piece.xy_m)
-    cx, cy = grown.centroid.x, grown.centroid.y
-    x0, y0, x1, y1 = grown.bounds
-    hx, hy = max(cx - x0, x1 - cx), max(cy - y0, y1 - cy)
-    lo, hi = 0.0, 1.0
-    for _ in range(25):
-        s = 0.5 * (lo + hi)
-        if grown.contains(shapely_box(cx - s * hx, cy - s * hy, cx + s * hx, cy + s * hy)):
-            lo = s
-        else:
-            hi = s
-    if lo * min(hx, hy) < 5e-4:
-        return None
-    return Box((cx - lo * hx, cy - lo * hy, piece.z_min_m - d), (cx + lo * hx, cy + lo * hy, piece.z_max_m + d),
-               piece.name, 0.0)
-
-
-def lower_bound(scenario: Scenario, time_limit_s: float) -> float:
-    """A lower bound on every safe plan's cost, from the exact box search of a *relaxation*: each grown piece
-    replaced by an axis-aligned box inside it (every safe plan keeps its steps out of those).  The search's
-    bound proved without inter-sample rules is used; 0 when it finds nothing."""
-    d = scenario.planner.safety_margin_m
-    inner = [b for solid in scenario.solids for p in solid.pieces if (b := _inner_box(p, d)) is not None]
-    info: dict = {}
-    try:
-        relaxed = solve.plan(replace(scenario, obstacles=tuple(scenario.obstacles) + tuple(inner), solids=()),
-                             time_limit_s=time_limit_s, quiet=True, stats=info.update)
-    except MavplanError:
-        return free_bound(scenario, time_limit_s)
-    if info.get("lazy_rounds"):  # optimal under rules between the steps: only the obstacle-free bound is sure
-        return free_bound(scenario, time_limit_s)
-    return max(0.0, relaxed.objective * (1.0 - min(max(relaxed.mip_gap, 0.0), 1.0)))
-
-
-def free_bound(scenario: Scenario, time_limit_s: float) -> float:
-    """A lower bound on every plan's cost: the proved bound of the same problem without any obstacle; 0 when the
-    search does not finish."""
-    try:
-        free = solve.plan(replace(scenario, obstacles=(), solids=()), time_limit_s=time_limit_s, quiet=True)
-    except MavplanError:
-        return 0.0
-    return max(0.0, free.objective * (1.0 - min(max(free.mip_gap, 0.0), 1.0)))
-
-
 def cost_row(model: milp.Model, lower: float) -> milp.Model:
     """``model`` plus the row Σ|a| >= ``lower`` (valid when ``lower`` bounds every plan's cost)."""
     lay = model.layout
@@ -220,23 +172,6 @@ def cost_row(model: milp.Model, lower: float) -> milp.Model:
     row = sparse.csr_matrix(([1.0] * len(cols), ([0] * len(cols), cols)), shape=(1, model.A.shape[1]))
     return replace(model, A=sparse.vstack([model.A, row]).tocsr(), row_lo=np.append(model.row_lo, lower),
                    row_hi=np.append(model.row_hi, np.inf))
-
-
-def box_plan(scenario: Scenario, time_limit_s: float) -> Trajectory | None:
-    """A quick safe plan: every piece replaced by the box around it grown by the margin (the search of
-    ``mavplan.plan.search``, which is fast on boxes).  The grown box holds the grown piece and the box it
-    stands on holds the real piece, so the plan is safe for the real shapes too.  None when it finds none."""
-    d = scenario.planner.safety_margin_m
-    boxes = []
-    for solid in scenario.solids:
-        for p in solid.pieces:
-            lo, hi = p.inflated(d).bounds_m
-            boxes.append(Box(tuple(lo + d), tuple(hi - d), solid.name))
-    boxed = replace(scenario, obstacles=tuple(scenario.obstacles) + tuple(boxes), solids=())
-    try:
-        return solve.plan(boxed, time_limit_s=time_limit_s, quiet=True)
-    except MavplanError:
-        return None
 
 
 def start_vector(scenario: Scenario, model: milp.Model, faces_of: list, traj: Trajectory) -> np.ndarray | None:
@@ -274,23 +209,42 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
                   "lazy_rounds": 0}
     last = ""
     lower = lower_bound(scenario, BOUND_FRACTION * time_limit_s)
-    warm = box_plan(scenario, WARM_FRACTION * time_limit_s)
+    warm = box_plan(scenario, min(WARM_FRACTION * time_limit_s, max(deadline - time.monotonic(), 0.01)))
     if warm is not None:
         info["first_feasible_s"] = time.monotonic() - t0
         progress.say(f"first plan {warm.objective:.4f}: around the boxes that hold the pieces", force=True)
     bound0 = 0.0  # the bound proved before any inter-sample rule (the rules are not in the user's problem)
+
+    def done(traj: Trajectory) -> Trajectory:
+        info.update(objective=traj.objective, gap=traj.mip_gap, status=traj.status, solve_time_s=traj.solve_time_s,
+                    proof_s=traj.solve_time_s if traj.status == "optimal" else None)
+        if stats is not None:
+            stats(info)
+        return traj
+
+    def fallback(why: str) -> Trajectory:
+        """The first plan (safe by construction, verified here), with its gap to the best bound proved."""
+        assert warm is not None
+        bound = max(bound0, lower)
+        gap = max(0.0, (warm.objective - bound) / max(warm.objective, 1e-9))
+        traj = replace(warm, mip_gap=gap, status="optimal" if gap <= solve.MIP_REL_GAP else "feasible",
+                       solve_time_s=time.monotonic() - t0)
+        verify.check(scenario, traj)
+        progress.say(f"{why}: the first plan, gap {traj.mip_gap:.2%} to the bound", force=True)
+        info["method"] = "box search (first plan)"
+        return done(traj)
+
     if warm is not None and warm.objective <= lower * (1 + solve.MIP_REL_GAP) + 1e-9:
         traj = replace(warm, mip_gap=max(0.0, (warm.objective - lower) / max(warm.objective, 1e-9)),
                        status="optimal", solve_time_s=time.monotonic() - t0)
         if verify.verify(scenario, traj).ok:  # the first plan meets the lower bound: proven, no MILP needed
             progress.say(f"the first plan meets the lower bound {lower:.4f}: optimal", force=True)
-            info.update(objective=traj.objective, gap=traj.mip_gap, status="optimal", solve_time_s=traj.solve_time_s,
-                        proof_s=traj.solve_time_s, method="box search (first plan = lower bound)")
-            if stats is not None:
-                stats(info)
-            return traj
+            info["method"] = "box search (first plan = lower bound)"
+            return done(traj)
     for _round in range(MAX_LAZY_ROUNDS + 1):
         remaining = deadline - time.monotonic()
+        if remaining <= 0.05 * time_limit_s and warm is not None:
+            return fallback("time is up")
         if remaining <= 0:
             raise NoSolutionError(f"{scenario.name}: no feasible plan found within the time limit of {time_limit_s:g} s")
         try:
@@ -299,6 +253,8 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
             model, faces_of = add_solids(scenario, model, frozenset(solid_cuts))
             model = cost_row(arrival_bound_row(scenario, model), lower)
         except ValueError as exc:
+            if warm is not None:
+                return fallback("no plan keeps the cut steps beyond one common face")
             if box_cuts or solid_cuts:
                 raise UnsafePlanError(f"{scenario.name}: no plan keeps both ends of the cut steps beyond one face "
                                       f"(last: {last}); try a smaller dt_s") from None
@@ -316,6 +272,8 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
             bound0 = bound
         if res.first_feasible_s is not None and info.get("first_feasible_s") is None:
             info["first_feasible_s"] = started - t0 + res.first_feasible_s
+        if res.status == "infeasible" and (box_cuts or solid_cuts) and warm is not None:
+            return fallback("no plan keeps the cut steps beyond one common face")
         if res.status == "infeasible" and (box_cuts or solid_cuts):
             raise UnsafePlanError(f"{scenario.name}: every plan found cuts an obstacle between steps and none keeps "
                                   f"both ends of the cut steps beyond one face (last: {last}); try a smaller dt_s")
@@ -338,12 +296,9 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
         problems, cuts = plan_problems(scenario.solids, scenario.planner.safety_margin_m, traj.pos_m, traj.vel_m_s,
                                        traj.acc_m_s2, traj.dt_s, first_index=len(scenario.obstacles))
         if rep.ok and not problems:
-            info.update(objective=traj.objective, gap=traj.mip_gap, status=traj.status,
-                        solve_time_s=traj.solve_time_s,
-                        proof_s=traj.solve_time_s if traj.status == "optimal" else None)
-            if stats is not None:
-                stats(info)
-            return traj
+            if warm is not None and warm.objective < traj.objective:  # the rules added cost more than it
+                return fallback("the first plan is cheaper than the plan under the between-step rules")
+            return done(traj)
         solid_only_cuts = len(problems) == len({(k, s) for k, s, _ in cuts})
         new = (set(rep.cuts) - box_cuts, set(rep.arc_cuts) - arc_cuts, set(cuts) - solid_cuts)
         if (rep.problems and not rep.only_between_steps) or not solid_only_cuts or not any(new):

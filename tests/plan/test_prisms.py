@@ -10,7 +10,7 @@ from shapely.geometry import LineString, Point
 
 from mavplan.core.scenario import scenario_from_dict
 from mavplan.errors import InputError
-from mavplan.plan import verify
+from mavplan.plan import prisms, verify
 from mavplan.plan.solve import plan
 
 BASE = {
@@ -70,3 +70,15 @@ def test_a_mast_on_the_start_is_refused_before_solving() -> None:
     d["obstacles"].append({"center_m": [-41.0, 15.0], "radius_m": 0.5, "z_max_m": 20.0, "name": "pole"})
     with pytest.raises(InputError, match=r"start.pos_m \[-40.0, 15.0, 10.0\] is inside obstacles\[2\] 'pole'"):
         scenario_from_dict(d)
+
+
+@pytest.mark.slow
+def test_first_plan_is_safe_and_the_bounds_bracket_the_plan() -> None:
+    s = scenario_from_dict(copy.deepcopy(BASE))
+    first = prisms.box_plan(s, 30.0)
+    assert first is not None
+    verify.check(s, first)  # around the boxes that hold the pieces: safe for the real shapes
+    lower = prisms.lower_bound(s, 30.0)
+    best = plan(s, time_limit_s=60, quiet=True)
+    assert 0.0 < lower <= best.objective * (1 + 1e-6) and best.objective <= first.objective * (1 + 1e-6)
+    assert best.mip_gap <= (best.objective - lower) / best.objective + 1e-6  # the gap is to the best bound known
