@@ -14,16 +14,19 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import highspy
 import numpy as np
 
-from mavplan.plan import model as milp
+from mavplan.core.scenario import Scenario, check_start_envelope
+from mavplan.core.trajectory import Status, Trajectory, integrate as integrate_from
 from mavplan.errors import InfeasibleError, MavplanError, NoSolutionError, UnsafePlanError
-from mavplan.core.scenario import Scenario
-from mavplan.core.trajectory import Trajectory
+from mavplan.plan import model as milp
+from mavplan.plan import search as branch
+from mavplan.plan import verify
+from mavplan.plan.bounds import StepBounds, forward_bounds, initial_state
 
 MIP_REL_GAP = 1e-4
 """Relative gap at which HiGHS stops and calls a solution optimal (0.01 %)."""
@@ -147,12 +150,12 @@ def run_highs(model: milp.Model, time_limit_s: float, progress: Progress | None 
     return RunResult(ours, f"{key} ({name})", x, obj, bound, gap, elapsed, first[0] if first else None)
 
 
-def reachability_check(scenario: Scenario, bounds: milp.StepBounds | None = None) -> tuple[int, ...]:
+def reachability_check(scenario: Scenario, bounds: StepBounds | None = None) -> tuple[int, ...]:
     """Steps at which every axis can be on the goal; raises ``InfeasibleError`` naming the axis that cannot.
 
     Uses the per-axis reachable interval from the start (|a_i| ≤ a_max_i, |v_i| ≤ V_max, floor/ceiling).
     """
-    p0, _ = milp.initial_state(scenario)
+    p0, _ = initial_state(scenario)
     if scenario.planner.predict_initial_state:  # eq. (5) may move step 0 into a box or under the floor
         fl, ce = scenario.planner.floor_z_m, scenario.planner.ceiling_z_m
         if (fl is not None and p0[2] < fl) or (ce is not None and p0[2] > ce):
@@ -162,7 +165,7 @@ def reachability_check(scenario: Scenario, bounds: milp.StepBounds | None = None
             if box.contains(tuple(p0)):
                 raise InfeasibleError(f"{scenario.name}: the predicted initial state (eq. 5) "
                                       f"{p0.round(3).tolist()} is inside obstacles[{b}] grown by the margin")
-    sb = milp.forward_bounds(scenario) if bounds is None else bounds
+    sb = forward_bounds(scenario) if bounds is None else bounds
     goal = np.asarray(scenario.goal_pos_m, float)
     n = scenario.planner.n_steps
     empty = sb.pos_lo_m[:, 2] > sb.pos_hi_m[:, 2] + 1e-9
@@ -189,12 +192,12 @@ def reachability_check(scenario: Scenario, bounds: milp.StepBounds | None = None
     return steps
 
 
-def to_trajectory(scenario: Scenario, model: milp.Model, res: RunResult, status: str,
+def to_trajectory(scenario: Scenario, model: milp.Model, res: RunResult, status: Status,
                   solve_time_s: float) -> Trajectory:
     """The ``Trajectory`` of a solution; the arrival step is the fixed one or the β that is 1."""
     assert res.x is not None
     lay = model.layout
-    pos, vel, acc = lay.unpack(res.x)
+    _, _, acc = lay.unpack(res.x)
     if model.fixed_arrival is not None:
         arrival = model.fixed_arrival
     else:
@@ -211,16 +214,8 @@ def to_trajectory(scenario: Scenario, model: milp.Model, res: RunResult, status:
 
 def integrate(scenario: Scenario, acc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Positions and velocities (N+1, 3) of the double integrator (eq. 14) from the initial state under ``acc``."""
-    p0, v0 = milp.initial_state(scenario)
-    dt = scenario.planner.dt_s
-    n = acc.shape[0]
-    pos = np.empty((n + 1, 3))
-    vel = np.empty((n + 1, 3))
-    pos[0], vel[0] = p0, v0
-    for k in range(n):
-        pos[k + 1] = pos[k] + dt * vel[k] + 0.5 * dt * dt * acc[k]
-        vel[k + 1] = vel[k] + dt * acc[k]
-    return pos, vel
+    p0, v0 = initial_state(scenario)
+    return integrate_from(p0, v0, acc, scenario.planner.dt_s)
 
 
 def _raise_for(scenario: Scenario, res: RunResult, time_limit_s: float) -> None:
@@ -244,8 +239,6 @@ def plan(scenario: Scenario, time_limit_s: float = 60.0, formulation: str = "mav
     feasible point within ``time_limit_s``) or ``UnsafePlanError`` (a plan failed verification).  ``stats``
     receives a dict of model sizes and times (for the benchmark).
     """
-    from mavplan.plan import verify
-
     if formulation not in milp.FORMULATIONS:
         raise MavplanError(f"unknown formulation {formulation!r}")
     if not time_limit_s > 0:
@@ -257,11 +250,13 @@ def plan(scenario: Scenario, time_limit_s: float = 60.0, formulation: str = "mav
     t0 = time.monotonic()
     deadline = t0 + time_limit_s
     progress = Progress(quiet, f"{scenario.name}: ", t0=t0)
+    check_start_envelope(scenario)
     steps = reachability_check(scenario)
     intersample: set[tuple[int, int]] = set()  # (k, box): steps k, k+1 beyond one common face
     arc_cuts: set[tuple[int, float, int]] = set()  # (k, t, ±1): the arc of step k at t within floor/ceiling
     info: dict = {"formulation": formulation, "n_steps": scenario.planner.n_steps, "lazy_rounds": 0}
     last_problem = ""
+    bound_without_rule = 0.0  # a lower bound proved without any inter-sample rule (it is not in the problem)
     for _round in range(MAX_LAZY_ROUNDS + 1):
         remaining = deadline - time.monotonic()
         if remaining <= 0:
@@ -279,8 +274,11 @@ def plan(scenario: Scenario, time_limit_s: float = 60.0, formulation: str = "mav
             raise UnsafePlanError(f"{scenario.name}: every plan found cuts a box between steps and none keeps "
                                   f"both ends of the cut steps beyond one face (last: {last_problem}); "
                                   "try a smaller dt_s or a larger safety_margin_m") from None
+        if not intersample:
+            bound_without_rule = _lower_bound(traj)
         rep = verify.verify(scenario, traj)
         if rep.ok:
+            traj = _honest(traj, bound_without_rule, bool(intersample))
             info.update(objective=traj.objective, gap=traj.mip_gap, status=traj.status,
                         solve_time_s=traj.solve_time_s,
                         proof_s=traj.solve_time_s if traj.status == "optimal" else None)
@@ -298,6 +296,22 @@ def plan(scenario: Scenario, time_limit_s: float = 60.0, formulation: str = "mav
         arc_cuts |= new_arcs
         info["lazy_rounds"] += 1
     raise UnsafePlanError(f"{scenario.name}: plan still cuts a box between steps after {MAX_LAZY_ROUNDS} rounds")
+
+
+def _lower_bound(traj: Trajectory) -> float:
+    """The lower bound the solve proved: objective · (1 − gap)."""
+    gap = traj.mip_gap if math.isfinite(traj.mip_gap) else 1.0
+    return max(0.0, traj.objective * (1.0 - min(gap, 1.0)))
+
+
+def _honest(traj: Trajectory, bound: float, ruled: bool) -> Trajectory:
+    """With inter-sample rules the plan is optimal only for the problem with those rules, which the user did not
+    ask for (they are sufficient, not necessary): its gap is then to ``bound``, proved without them."""
+    if not ruled or traj.objective <= 1e-9:
+        return traj
+    gap = max(traj.mip_gap, (traj.objective - bound) / traj.objective)
+    status: Status = "optimal" if gap <= MIP_REL_GAP else "feasible"
+    return replace(traj, mip_gap=float(gap), status=status)
 
 
 FALLBACK_FRACTION = 0.4
@@ -323,8 +337,6 @@ def _solve_milp(scenario: Scenario, formulation: str, steps: tuple[int, ...], la
 
 def _solve_search(scenario: Scenario, steps: tuple[int, ...], lazy: tuple[frozenset, frozenset], remaining: float,
                   progress: Progress, info: dict, t0: float, time_limit_s: float) -> Trajectory:
-    from mavplan.plan import search as branch
-
     n = scenario.planner.n_steps
     started = time.monotonic()
     res = branch.search(scenario, steps, remaining, rel_gap=MIP_REL_GAP, segments=lazy[0], arc_cuts=lazy[1],
