@@ -192,7 +192,12 @@ def _compare_params(args: argparse.Namespace, link: Any, params: Any, source: st
     if not link.is_ardupilot:
         say(f"{source} not compared with the vehicle's: it is not ArduPilot")
         return
-    diffs = differences(read_onboard(link, tuple(n for n, _ in params), _timeouts(args)), params)
+    onboard = read_onboard(link, tuple(n for n, _ in params), _timeouts(args))
+    if all(v is None for v in onboard.values()):
+        print(f"mavplan: warning: the vehicle answered none of the {len(onboard)} PARAM_REQUEST_READs for "
+              f"{source}{link.silence_hint()}: whether it holds those settings is unknown", file=sys.stderr)
+        return
+    diffs = differences(onboard, params)
     if not diffs:
         say(f"the vehicle already holds the {len(params)} values of {source}")
         return

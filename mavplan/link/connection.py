@@ -235,12 +235,10 @@ class VehicleLink:
         self.close()
 
 
-def prove_signing_session(link: VehicleLink, timeout_s: float, resend_s: float = 1.0) -> SigningSession:
-    """Challenge the target with a signed TIMESYNC (random ts1) and bind ``link`` to the stream that answers.
-
-    Raises LinkError when no signed answer echoing ts1 arrives within ``timeout_s`` (resent every
-    ``resend_s``): whatever else the peer sends may be a recording.
-    """
+def _timesync_answer(link: VehicleLink, timeout_s: float, resend_s: float, signed: bool) -> Any | None:
+    """Send TIMESYNC(tc1=0, random ts1) every ``resend_s`` and return the target's answer echoing ts1
+    (signed, if ``signed``) within ``timeout_s``, else None.  ArduPilot answers every request
+    (``GCS_MAVLINK::handle_timesync``, GCS_Common.cpp); a recording cannot, since ts1 is new."""
     nonce = secrets.randbits(62) + 1          # tc1 = 0 marks a request; ts1 is ours to choose
     request = link.mav.timesync_encode(0, nonce)
     deadline = time.monotonic() + timeout_s
@@ -251,15 +249,37 @@ def prove_signing_session(link: VehicleLink, timeout_s: float, resend_s: float =
             next_send = now + resend_s
         msg = link.recv(min(deadline, next_send) - now)
         if (msg is not None and msg.get_type() == "TIMESYNC" and msg.tc1 != 0 and msg.ts1 == nonce
-                and msg.get_signed()):
-            stamp = signature_timestamp(msg)
-            assert stamp is not None
-            link.session = SigningSession(msg.get_link_id(), msg.get_srcSystem(), msg.get_srcComponent(), stamp)
-            return link.session
-    raise LinkError(f"{link.conn.transport.description}: system {link.target_system} did not answer the signed "
-                    f"TIMESYNC challenge within {timeout_s:g} s, so nothing it sends can be proved to come from a "
-                    f"peer holding the key now (a replayed recording, or an autopilot that does not answer "
-                    f"TIMESYNC); no mission or parameter was sent")
+                and (msg.get_signed() or not signed)):
+            return msg
+    return None
+
+
+def prove_signing_session(link: VehicleLink, timeout_s: float, resend_s: float = 1.0) -> SigningSession:
+    """Challenge the target with a signed TIMESYNC (random ts1) and bind ``link`` to the stream that answers.
+
+    Raises LinkError when no signed answer echoing ts1 arrives within ``timeout_s`` (resent every
+    ``resend_s``): whatever else the peer sends may be a recording.
+    """
+    msg = _timesync_answer(link, timeout_s, resend_s, signed=True)
+    if msg is None:
+        raise LinkError(f"{link.conn.transport.description}: system {link.target_system} did not answer the "
+                        f"signed TIMESYNC challenge within {timeout_s:g} s, so nothing it sends can be proved to "
+                        f"come from a peer holding the key now (a replayed recording, or an autopilot that does "
+                        f"not answer TIMESYNC); no mission or parameter was sent")
+    stamp = signature_timestamp(msg)
+    assert stamp is not None
+    link.session = SigningSession(msg.get_link_id(), msg.get_srcSystem(), msg.get_srcComponent(), stamp)
+    return link.session
+
+
+def check_unsigned_is_heard(link: VehicleLink, timeout_s: float, resend_s: float = 1.0) -> None:
+    """The vehicle signs but we have no key: does it still answer us?  ArduPilot accepts unsigned messages
+    on channel 0 (``accept_unsigned_callback``, GCS_Signing.cpp: USB on a board, tcp:5760 in SITL) and on no
+    other.  If its TIMESYNC answer does not come, fail now rather than after every protocol retry."""
+    if _timesync_answer(link, timeout_s, resend_s, signed=False) is None:
+        raise LinkError(f"{link.conn.transport.description}: system {link.target_system} signs its messages "
+                        f"(MAVLink 2 signing) and did not answer our unsigned TIMESYNC within {timeout_s:g} s: it "
+                        f"ignores unsigned messages; pass --signing-key")
 
 
 def wait_for_autopilot(conn: MavConnection, timeout_s: float, target_system: int | None = None,
@@ -319,7 +339,8 @@ def connect(url: str, *, baud: int | None = None, target_system: int | None = No
             heartbeat_timeout_s: float = 5.0, log: Callable[[str], None] | None = None,
             transport: Transport | None = None) -> VehicleLink:
     """Open ``url`` (or use ``transport``), wait for the autopilot and, with a signing key, prove the
-    signing session (``prove_signing_session``, up to ``heartbeat_timeout_s``): the one call the CLI makes."""
+    signing session (``prove_signing_session``, up to ``heartbeat_timeout_s``); without one, a vehicle that
+    signs must still answer an unsigned TIMESYNC (``check_unsigned_is_heard``): the one call the CLI makes."""
     if not heartbeat_timeout_s > 0:
         raise InputError(f"--heartbeat-timeout-s must be > 0, got {heartbeat_timeout_s}")
     tr = transport if transport is not None else open_transport(url, baud)
@@ -329,6 +350,8 @@ def connect(url: str, *, baud: int | None = None, target_system: int | None = No
         link = wait_for_autopilot(conn, heartbeat_timeout_s, target_system, log, target_component)
         if signing_key is not None:
             prove_signing_session(link, heartbeat_timeout_s)
+        elif conn.signed_count:
+            check_unsigned_is_heard(link, min(heartbeat_timeout_s, 3.0))
         return link
     except BaseException:
         conn.close()

@@ -158,9 +158,10 @@ def test_wrong_signing_key_is_refused_and_never_shown():
 
 
 def test_unsigned_ground_station_talking_to_a_signing_vehicle_is_told_so():
-    with vehicle_link(replace(QUICK, signing_key=KEY)) as (v, link):
-        with pytest.raises(LinkError, match="pass --signing-key"):
-            upload_mission(link, NEW, FAST)
+    with FakeVehicle.udp(replace(QUICK, signing_key=KEY), mission=OLD.items) as v:
+        with pytest.raises(LinkError, match="pass --signing-key"):   # at connect: no unsigned TIMESYNC answer
+            with connect(v.url, heartbeat_timeout_s=3) as link:
+                upload_mission(link, NEW, FAST)
     assert onboard_vs(v, OLD).ok   # our unsigned messages changed nothing
 
 

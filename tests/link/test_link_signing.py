@@ -220,3 +220,24 @@ def test_a_stream_restarted_after_the_challenge_counts_for_nothing():
             assert link.outside_session_count > 0
         finally:
             link.close()
+
+
+def test_no_key_for_a_signing_vehicle_fails_fast(wp_file, capsys):
+    """Without --signing-key a signing vehicle's heartbeats still parse, but it ignores us: one unsigned
+    TIMESYNC tells, and the error says so at once instead of after every protocol retry."""
+    with FakeVehicle.udp(QUICK) as v:
+        t0 = time.monotonic()
+        assert main(["upload", str(wp_file), "--to", v.url, *FAST, "--quiet"]) == 6
+        assert time.monotonic() - t0 < 8
+    err = capsys.readouterr().err
+    assert "signs its messages (MAVLink 2 signing) and did not answer our unsigned TIMESYNC" in err
+    assert "pass --signing-key" in err and err.count("\n") == 1
+
+
+def test_a_signing_vehicle_that_takes_unsigned_messages_still_works_without_a_key(wp_file, capsys):
+    """ArduPilot accepts unsigned messages on channel 0 even with signing on (accept_unsigned_callback,
+    GCS_Signing.cpp: USB, or SITL's tcp:5760): there the unsigned TIMESYNC is answered and the upload goes on."""
+    with FakeVehicle.udp(QUICK) as v:
+        v.mav.signing.allow_unsigned_callback = lambda mav, msg_id: True
+        assert main(["upload", str(wp_file), "--to", v.url, *FAST]) == 0
+    assert "verified by read-back: 28 mission items" in capsys.readouterr().err
