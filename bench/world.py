@@ -1,0 +1,228 @@
+"""World figures: generated cities of polygons, cylinders and boxes; time to plan, gap, path length, verification.
+
+    python bench/world.py [--sizes 20,50,100,200] [--spans-km 1,3,5] [--seeds 3] [--time-limit 60] [--fly]
+                          [--geojson-city]
+
+Each city: obstacles in a corridor between a start at (-L/2, 0, 30 m) heading east at 15 m/s and a goal at
+(+L/2, 0, 30 m), a third each polygons (L, U, courtyard-free random convex and non-convex), cylinders (masts,
+r 3–15 m) and boxes, 20–80 m tall, no two overlapping; margin 5 m, dt 1 s, horizon 1.25·L / 18 m/s, ceiling
+120 m.  Per city: the time to the first plan and to the final one, its status and proven gap, the path length
+against the 2-D visibility-graph shortest path at the start altitude (obstacles lower than it ignored, so a
+path climbing over one can be shorter), the verification result, and with ``--fly`` the clearance flown in
+JSBSim by ``mavplan.validate``.  ``--geojson-city`` adds the city of ``bench/city_geojson.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import shapely
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+from shapely.geometry import LineString, Point, Polygon
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from mavplan.core.scenario import Box, scenario_from_dict  # noqa: E402
+from mavplan.core.shapes import cylinder, polygon_prism  # noqa: E402
+from mavplan.errors import MavplanError  # noqa: E402
+
+Z_FLY_M = 30.0
+MARGIN_M = 5.0
+
+
+def _shape(rng: np.random.Generator, cx: float, cy: float) -> tuple[str, list | float]:
+    kind = rng.choice(["L", "U", "convex", "star"])
+    s = float(rng.uniform(15, 45))
+    if kind == "L":
+        t = s * 0.35
+        xy = [(0, 0), (s, 0), (s, t), (t, t), (t, s), (0, s)]
+    elif kind == "U":
+        t = s * 0.3
+        xy = [(0, 0), (s, 0), (s, s), (s - t, s), (s - t, t), (t, t), (t, s), (0, s)]
+    else:
+        m = int(rng.integers(5, 9))
+        ang = (np.arange(m) + rng.uniform(0, 0.7, m)) * 2 * np.pi / m
+        rad = s / 2 * (np.ones(m) if kind == "convex" else rng.uniform(0.45, 1.0, m))
+        xy = list(zip(rad * np.cos(ang) + s / 2, rad * np.sin(ang) + s / 2))
+    th = float(rng.uniform(0, np.pi))
+    c, sn = math.cos(th), math.sin(th)
+    return "polygon", [(cx + c * (x - s / 2) - sn * (y - s / 2), cy + sn * (x - s / 2) + c * (y - s / 2)) for x, y in xy]
+
+
+def make_city(n: int, span_m: float, seed: int) -> dict:
+    """The scenario mapping of a generated city (see the module docstring)."""
+    rng = np.random.default_rng(seed)
+    half = span_m / 2
+    start, goal = (-half, 0.0), (half, 0.0)
+    taken: list[Polygon] = [Point(start).buffer(60), Point(goal).buffer(60)]
+    obstacles: list[dict] = []
+    tries = 0
+    while len(obstacles) < n and tries < 50 * n:
+        tries += 1
+        cx, cy = float(rng.uniform(-half + 40, half - 40)), float(rng.normal(0, span_m / 10))
+        z_max = float(rng.uniform(20, 80))
+        kind = ("polygon", "cylinder", "box")[len(obstacles) % 3]
+        if kind == "polygon":
+            _, xy = _shape(rng, cx, cy)
+            foot = Polygon(xy)
+            table = {"polygon_m": [list(p) for p in xy], "z_min_m": 0.0, "z_max_m": z_max}
+        elif kind == "cylinder":
+            r = float(rng.uniform(3, 15))
+            foot = Point(cx, cy).buffer(r / math.cos(math.pi / 16))
+            table = {"center_m": [cx, cy], "radius_m": r, "z_min_m": 0.0, "z_max_m": z_max}
+        else:
+            w, d = float(rng.uniform(10, 40)), float(rng.uniform(10, 40))
+            foot = Polygon([(cx, cy), (cx + w, cy), (cx + w, cy + d), (cx, cy + d)])
+            table = {"min_m": [cx, cy, 0.0], "max_m": [cx + w, cy + d, z_max]}
+        grown = foot.buffer(MARGIN_M + 2.0, join_style="mitre")
+        if any(grown.intersects(t) for t in taken):
+            continue
+        taken.append(grown)
+        obstacles.append({**table, "name": f"{kind}-{len(obstacles)}"})
+    horizon = math.ceil(1.25 * span_m / 18.0)
+    return {
+        "name": f"city-{n}-{span_m / 1000:g}km-s{seed}",
+        "origin": {"lat_deg": 47.397742, "lon_deg": 8.545594, "alt_amsl_m": 488.0},
+        "vehicle": {"v_max_m_s": 20.0, "a_max_m_s2": [3.0, 3.0, 1.5]},
+        "start": {"pos_m": [start[0], start[1], Z_FLY_M], "vel_m_s": [15.0, 0.0, 0.0]},
+        "goal": {"pos_m": [goal[0], goal[1], Z_FLY_M]},
+        "planner": {"horizon_s": float(horizon), "dt_s": 1.0, "safety_margin_m": MARGIN_M, "ceiling_z_m": 120.0},
+        "obstacles": obstacles,
+    }
+
+
+def grown_footprints(scenario, z_m: float) -> list[Polygon]:  # noqa: ANN001
+    """Footprints grown by the margin of every obstacle whose grown height range holds ``z_m``."""
+    d = scenario.planner.safety_margin_m
+    out = []
+    for b in scenario.obstacles:
+        if b.min_m[2] - d < z_m < b.max_m[2] + d:
+            out.append(Polygon([(b.min_m[0] - d, b.min_m[1] - d), (b.max_m[0] + d, b.min_m[1] - d),
+                                (b.max_m[0] + d, b.max_m[1] + d), (b.min_m[0] - d, b.max_m[1] + d)]))
+    for s in scenario.solids:
+        if s.z_min_m - d < z_m < s.z_max_m + d:
+            out += [Polygon(p.xy_m).buffer(d, join_style="mitre", mitre_limit=50.0) for p in s.pieces]
+    return out
+
+
+def visibility_length(scenario, max_nodes: int = 900) -> float | None:  # noqa: ANN001
+    """Shortest start→goal path in the plane z = start height around the grown footprints (None: too many nodes)."""
+    start, goal = np.asarray(scenario.start_pos_m[:2]), np.asarray(scenario.goal_pos_m[:2])
+    union = shapely.union_all(grown_footprints(scenario, scenario.start_pos_m[2]))
+    polys = [union] if union.geom_type == "Polygon" else list(getattr(union, "geoms", []))
+    nodes = [start, goal]
+    for p in polys:
+        for ring in [p.exterior, *p.interiors]:
+            c = np.asarray(ring.coords)[:-1]
+            cen = np.asarray(p.centroid.coords[0])
+            nodes += list(c + 1e-3 * (c - cen) / np.maximum(np.linalg.norm(c - cen, axis=1, keepdims=True), 1e-9))
+    if len(nodes) > max_nodes:
+        return None
+    pts = np.asarray(nodes)
+    shapely.prepare(union)
+    i, j = np.triu_indices(len(pts), 1)
+    lines = shapely.linestrings(np.stack([pts[i], pts[j]], axis=1))
+    free = ~shapely.relate_pattern(union, lines, "T********") if not union.is_empty else np.ones(len(i), bool)
+    w = np.linalg.norm(pts[i] - pts[j], axis=1)
+    g = csr_matrix((w[free], (i[free], j[free])), shape=(len(pts), len(pts)))
+    dist = dijkstra(g, directed=False, indices=0)
+    return float(dist[1]) if np.isfinite(dist[1]) else math.inf
+
+
+def run_case(data: dict, time_limit_s: float, fly: bool, extra_solids=()) -> dict:  # noqa: ANN001
+    from mavplan.core.obstacles import with_solids
+    from mavplan.plan import verify
+    from mavplan.plan.solve import plan
+
+    scen = scenario_from_dict(data, source=data["name"])
+    if extra_solids:
+        scen = with_solids(scen, extra_solids, data["name"])
+    row: dict = {"name": scen.name, "n_obst": len(scen.obstacles) + len(scen.solids),
+                 "pieces": len(scen.obstacles) + sum(len(s.pieces) for s in scen.solids), "N": scen.planner.n_steps}
+    t0 = time.monotonic()
+    vis = visibility_length(scen)
+    row["vis_m"] = vis
+    info: dict = {}
+    try:
+        traj = plan(scen, time_limit_s=time_limit_s, quiet=True, stats=info.update)
+    except MavplanError as exc:
+        row.update(result=type(exc).__name__, wall_s=time.monotonic() - t0 - 0.0, binaries=info.get("n_binaries"))
+        return row
+    k = traj.arrival_step
+    length = float(np.sum(np.linalg.norm(np.diff(traj.pos_m[:k + 1], axis=0), axis=1)))
+    row.update(result=traj.status, first_s=info.get("first_feasible_s"), final_s=traj.solve_time_s,
+               gap=traj.mip_gap, objective=traj.objective, length_m=length, binaries=info.get("n_binaries"),
+               verified=verify.verify(scen, traj).ok, rounds=info.get("lazy_rounds"))
+    if fly:
+        try:
+            from mavplan.mission.build import build_mission
+            from mavplan.validate import fly_and_judge
+
+            rep = fly_and_judge(scen, build_mission(scen, traj))
+            row["flown_clear_m"] = rep.min_clearance_m
+        except Exception as exc:  # noqa: BLE001 - a bench row, not a product path: say what failed
+            row["flown_clear_m"] = f"{type(exc).__name__}"
+            print(f"  {scen.name}: no flight: {exc}", file=sys.stderr)
+    return row
+
+
+def _fmt(v, spec: str) -> str:  # noqa: ANN001
+    if v is None:
+        return "-"
+    if isinstance(v, str):
+        return v
+    if isinstance(v, float) and not math.isfinite(v):
+        return "inf"
+    return format(v, spec)
+
+
+def print_row(r: dict) -> None:
+    ratio = r["length_m"] / r["vis_m"] if r.get("length_m") and r.get("vis_m") else None
+    bound = r["objective"] * (1 - min(r["gap"], 1.0)) if r.get("objective") is not None else None
+    print(f"{r['name']:<22} {r['n_obst']:>4} {r['pieces']:>5} {r['N']:>4} {_fmt(r.get('binaries'), 'd'):>7} "
+          f"{r['result']:<16} {_fmt(r.get('first_s'), '.2f'):>7} {_fmt(r.get('final_s'), '.2f'):>7} "
+          f"{_fmt(r.get('gap'), '.2%'):>7} {_fmt(r.get('objective'), '.3f'):>7} {_fmt(bound, '.3f'):>7} "
+          f"{_fmt(r.get('length_m'), '.0f'):>6} {_fmt(r.get('vis_m'), '.0f'):>6} "
+          f"{_fmt(ratio, '.3f'):>6} {_fmt(r.get('verified'), ''):>5} {_fmt(r.get('flown_clear_m'), '.2f'):>6}",
+          flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="20,50,100,200")
+    ap.add_argument("--spans-km", default="1,3,5")
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--time-limit", type=float, default=60.0)
+    ap.add_argument("--fly", action="store_true", help="fly each plan in JSBSim and report the flown clearance")
+    ap.add_argument("--geojson-city", action="store_true", help="add the GeoJSON city of bench/city_geojson.py")
+    a = ap.parse_args(argv)
+    print(f"{'city':<22} {'obst':>4} {'piece':>5} {'N':>4} {'bins':>7} {'result':<16} {'first':>7} {'final':>7} "
+          f"{'gap':>7} {'cost':>7} {'bound':>7} {'len':>6} {'vis2d':>6} {'ratio':>6} {'ok':>5} {'flown':>6}")
+    rows = []
+    for span in (float(s) * 1000 for s in a.spans_km.split(",")):
+        for n in (int(x) for x in a.sizes.split(",")):
+            for seed in range(1, a.seeds + 1):
+                rows.append(run_case(make_city(n, span, seed), a.time_limit, a.fly))
+                print_row(rows[-1])
+    if a.geojson_city:
+        from bench.city_geojson import city
+        from mavplan.io.obstacles_file import geojson_obstacles
+        from mavplan.core.scenario import Origin
+
+        data = make_city(0, 1000.0, 1)
+        data["name"] = "geojson-city-1km"
+        o = data["origin"]
+        solids = geojson_obstacles(city(1000.0, 60, 1), Origin(o["lat_deg"], o["lon_deg"], o["alt_amsl_m"]), "city")
+        rows.append(run_case(data, a.time_limit, a.fly, solids))
+        print_row(rows[-1])
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
