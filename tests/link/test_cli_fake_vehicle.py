@@ -56,11 +56,13 @@ def test_upload_download_params_and_ctrl_c(tmp_path, fake_process, capsys):
     proc, url = fake_process
     sent = tmp_path / "m.waypoints"
     sent.write_text(_mission_text(25))
-    assert main(["upload", str(sent), "--to", url, *FAST]) == 0
+    up = subprocess.run([sys.executable, "-m", "mavplan", "upload", str(sent), "--to", url, *FAST],
+                        capture_output=True, text=True, timeout=60)   # as the README runs it: its own process
+    assert up.returncode == 0, up.stderr
+    assert "verified by read-back: 25 mission items" in up.stderr
     back = tmp_path / "back.waypoints"
     assert main(["download", "--from", url, "--out", str(back), *FAST]) == 0
     assert back.read_text().splitlines()[2:] == sent.read_text().splitlines()[2:]
-    assert "verified by read-back: 25 mission items" in capsys.readouterr().err
 
     link = connect(url, heartbeat_timeout_s=10)
     try:
