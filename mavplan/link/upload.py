@@ -155,6 +155,9 @@ def upload_mission(link: VehicleLink, mission: Mission, timeouts: Timeouts = Tim
         if link.is_ardupilot and mission_type == MISSION_TYPE_MISSION and onboard:
             home = (onboard[0].x_lat_e7, onboard[0].y_lon_e7, onboard[0].z_alt_m)
         verified[name] = len(items)
+    if failure is not None and log:
+        for note in notes:   # the report that would carry them is not returned
+            log(note)
     outcomes: tuple[ParamOutcome, ...] = ()
     if send_params and not mission.params:
         notes.append("--set-params: the mission carries no parameters")
