@@ -52,7 +52,7 @@ def test_the_same_string_serves_both_ends():
     assert fake_side("tcp:127.0.0.1:5760") == "tcpin:127.0.0.1:5760"
 
 
-def test_upload_download_params_and_ctrl_c(tmp_path, fake_process, capsys):
+def test_upload_download_params_and_ctrl_c(tmp_path, fake_process):
     proc, url = fake_process
     sent = tmp_path / "m.waypoints"
     sent.write_text(_mission_text(25))
