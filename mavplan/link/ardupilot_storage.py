@@ -172,7 +172,8 @@ def store(item: MissionItem) -> Stored:
         raise StorageError(UNSUPPORTED_FRAME, f"frame {item.frame} is not one ArduPilot takes for a position")
     with np.errstate(over="ignore"):
         alt_cm = to_int(float(np.float32(z) * np.float32(100.0)), 32, True)
-    return Stored(c, params, True, int(item.x_lat_e7), int(item.y_lon_e7), alt_cm, relative, terrain)  # type: ignore[arg-type]
+    return Stored(c, params, True, int(item.x_lat_e7), int(item.y_lon_e7), alt_cm,  # type: ignore[arg-type]
+                  relative, terrain)
 
 
 def load(cmd: Stored, seq: int) -> MissionItem:

@@ -11,9 +11,9 @@ item), plus up to ``retries`` early resends of the last item 250 ms apart in cas
 A retry is spent only by silence: any answer from the vehicle in the transaction (a request, an item, an
 INVALID_SEQUENCE ack) restarts the count, because the spec makes out-of-sequence traffic recoverable.  A
 MISSION_ACK with any other error ends the operation with that result's own message (``MISSION_RESULTS``),
-except once the last item has been *re-sent* (on a timeout or for a duplicate request): the vehicle may have
-closed the transfer already (its final ACK lost), and ArduPilot answers any item outside a transfer with
-MAV_MISSION_ERROR
+except once the last item has been *re-sent* (on a timeout, for a duplicate request, or duplicated by the link,
+so any MAV_MISSION_ERROR for it): the vehicle may have closed the transfer already (its final ACK lost), and
+ArduPilot answers any item outside a transfer with MAV_MISSION_ERROR
 (``GCS_MAVLINK::handle_mission_item`` in ``libraries/GCS_MAVLink/GCS_Common.cpp``), so such a NACK is not a
 refusal: the upload ends unacknowledged and the read-back decides (``UploadOutcome.late_nack``).
 
@@ -264,9 +264,10 @@ def upload_items(link: VehicleLink, items: tuple[MissionItem, ...], mission_type
                 retries = 0   # recoverable (spec): the vehicle heard us and will re-request
                 silence_deadline = time.monotonic() + timeouts.default_s
                 continue
-            if highest == n - 1 and last_sends > 1:
+            if highest == n - 1 and (last_sends > 1 or result == MISSION_ERROR):
                 # the vehicle may have closed the transfer (its final ACK lost) and refuses the re-sent item
-                # as one outside any transfer (ArduPilot: MAV_MISSION_ERROR): not a refusal; read back
+                # as one outside any transfer (ArduPilot: MAV_MISSION_ERROR) -- re-sent by us, or duplicated
+                # by the link: not a refusal; read back
                 return UploadOutcome(False, resends, requests, time.monotonic() - t0, late_nack=result)
             if resent_now and result == MISSION_ERROR:
                 # the same rule mid-upload: the vehicle holds no transfer any more (rebooted, or cancelled

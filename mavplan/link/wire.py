@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 from mavplan.errors import InputError
+from mavplan.link.connection import mavlink_module
 from mavplan.mission.items import FLOAT32_MAX as _FLOAT32_MAX
 from mavplan.mission.items import INT32_MAX, MissionItem
 
@@ -13,8 +14,6 @@ _INT32 = (-INT32_MAX - 1, INT32_MAX)
 
 
 def _valid_frames() -> frozenset[int]:
-    from mavplan.link.connection import mavlink_module
-
     frames = mavlink_module().enums["MAV_FRAME"]
     return frozenset(k for k, e in frames.items() if not e.name.endswith("ENUM_END"))
 

@@ -229,3 +229,19 @@ def test_lost_final_ack_when_the_last_item_went_out_twice_for_a_duplicated_reque
         link.close()
     assert report.verified == {"mission": 30} and v.errors_outside_transfer >= 1
     assert any("re-sent last item" in n for n in report.notes)
+
+
+def test_lost_final_ack_when_the_link_duplicated_the_last_item():
+    """A link that duplicates a datagram re-sends the last item for us: its MAV_MISSION_ERROR is no refusal
+    (seen at 30 % loss, seed 45), while another NACK of a single send still is (test_link_faults)."""
+    class Echo(FakeVehicle):
+        def _on_item(self, msg, peer, mtype):
+            super()._on_item(msg, peer, mtype)
+            if int(msg.seq) == self.rx_count - 1 and self.final_acks_lost == 1 and self.errors_outside_transfer == 0:
+                super()._on_item(msg, peer, mtype)    # the same datagram again
+
+    with Echo.udp(replace(QUICK, lose_final_acks=1), mission=OLD.items) as v:
+        link = connect(v.url, heartbeat_timeout_s=3)
+        report = upload_mission(link, NEW, replace(FAST, item_s=5.0))
+        link.close()
+    assert report.verified == {"mission": 30} and v.errors_outside_transfer == 1

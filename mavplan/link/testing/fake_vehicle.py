@@ -26,7 +26,8 @@ Behaviour written from ArduPilot's ``libraries/GCS_MAVLink/MissionItemProtocol.c
 
 Faults (``FakeVehicleConfig``): NACK ``nack_result`` at item ``nack_at_seq`` (-1: at MISSION_COUNT), lose
 the first ``lose_final_acks`` final MISSION_ACKs, go silent after some items, reboot mid-upload, also emit
-traffic from a foreign system id, require MAVLink 2 signing.  ``request_interval_s=0.02`` gives the fast re-requesting vehicle of the benchmark.
+traffic from a foreign system id, require MAVLink 2 signing.  ``request_interval_s=0.02`` gives the fast
+re-requesting vehicle of the benchmark.
 """
 
 from __future__ import annotations
