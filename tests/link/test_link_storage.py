@@ -84,3 +84,19 @@ def test_float_to_integer_conversion_is_x86_sitls():
     assert aps.to_int(15.99, 16, False) == 15 and aps.to_int(-5.0, 16, False) == 65531
     assert aps.to_int(1e12, 16, False) == 0 and aps.to_int(math.nan, 8, False) == 0
     assert aps.to_int(-3.7, 8, True) == -3
+
+
+def test_values_arduplane_keeps_differently_are_told_and_refusals_stop_the_upload():
+    from types import SimpleNamespace
+
+    from mavplan.errors import InputError
+    from mavplan.link.vehicle_rules import check_for_vehicle
+
+    ardupilot, other = SimpleNamespace(is_ardupilot=True), SimpleNamespace(is_ardupilot=False)
+    items = (MissionItem(0, 16, 0, **POS), replace(WP, seq=1, param2=300.0), MissionItem(2, 178, 2, param2=20.0))
+    (note,) = check_for_vehicle(ardupilot, items, "upload mission")
+    assert "item 1 param2 300 as 255" in note and "item 2" not in note
+    assert check_for_vehicle(other, items, "upload mission") == ()
+    bad = items + (MissionItem(3, 17, 6, param4=float("nan"), **POS),)
+    with pytest.raises(InputError, match=r"item 3 \(command 17\): ArduPilot would refuse it.*INVALID_PARAM4"):
+        check_for_vehicle(ardupilot, bad, "upload mission")
