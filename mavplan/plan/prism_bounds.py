@@ -2,24 +2,33 @@
 
 - ``box_plan``: a *restriction* — each convex piece replaced by the box around it grown by the margin; a plan
   that avoids those boxes avoids the real shapes, so it is safe (used as the first plan and HiGHS's start).
-- ``lower_bound``: a *relaxation* — each grown piece replaced by an axis-aligned box inside it; every safe plan
-  keeps its steps out of those boxes, so the search's proved optimum bounds every safe plan's cost.  When
-  that search needed between-step rules (sufficient, not necessary) only ``free_bound`` is sure.
+- ``lower_bound``: *relaxations* — each grown piece replaced by an axis-aligned box inside it, and only the
+  obstacles the relaxed optimum runs into kept; every safe plan keeps its steps out of those boxes, so the
+  search's proved optimum bounds every safe plan's cost (unless it needed between-step rules).
 - ``free_bound``: the proved optimum without any obstacle.
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import replace
+
+import numpy as np
 
 from shapely.geometry import Polygon
 from shapely.geometry import box as shapely_box
 
+from mavplan.core.geometry import points_inside
 from mavplan.core.scenario import Box, Scenario
 from mavplan.core.shapes import Prism
 from mavplan.core.trajectory import Trajectory
 from mavplan.errors import MavplanError
 from mavplan.plan import solve
+
+
+HONEST_AFTER_RULES = hasattr(solve, "_honest")
+"""True when ``solve.plan`` reports, after between-step rules, its gap to the bound proved without them (the
+planner's ``_honest``): then objective·(1 − gap) is a sure bound even when the relaxed search needed rules."""
 
 
 def _inner_box(piece: Prism, d: float) -> Box | None:
@@ -38,25 +47,55 @@ def _inner_box(piece: Prism, d: float) -> Box | None:
             hi = s
     if lo * min(hx, hy) < 5e-4:
         return None
-    return Box((cx - lo * hx, cy - lo * hy, piece.z_min_m - d), (cx + lo * hx, cy + lo * hy, piece.z_max_m + d),
-               piece.name, 0.0)
+    blo = np.array([cx - lo * hx, cy - lo * hy, piece.z_min_m - d])
+    bhi = np.array([cx + lo * hx, cy + lo * hy, piece.z_max_m + d])
+    # its steps constraint is the whole inner box; the part checked between the steps is kept small (shrunk by up
+    # to d), so the relaxed search seldom needs between-step rules (whose result would be no sure bound)
+    m = min(d, 0.49 * float(np.min(bhi - blo)))
+    return Box(tuple(blo + m), tuple(bhi - m), piece.name, m)
 
 
 def lower_bound(scenario: Scenario, time_limit_s: float) -> float:
-    """A lower bound on every safe plan's cost, from the exact box search of a *relaxation*: each grown piece
-    replaced by an axis-aligned box inside it (every safe plan keeps its steps out of those).  The search's
-    bound proved without inter-sample rules is used; 0 when it finds nothing."""
+    """A lower bound on every safe plan's cost, from the exact box search of *relaxations*.
+
+    Every safe plan keeps its steps out of the real boxes grown by their margins and out of an axis-aligned box
+    inside each grown piece, and any subset of those is a relaxation.  Start with none (the obstacle-free
+    problem); add the ones the relaxed optimum's steps enter; solve again, until its steps enter none or the
+    time is up.  Each bound proved without between-step rules (they are sufficient, not necessary) is sure;
+    the best is returned (0 when none is).
+    """
+    t_end = time.monotonic() + time_limit_s
     d = scenario.planner.safety_margin_m
-    inner = [b for solid in scenario.solids for p in solid.pieces if (b := _inner_box(p, d)) is not None]
-    info: dict = {}
-    try:
-        relaxed = solve.plan(replace(scenario, obstacles=tuple(scenario.obstacles) + tuple(inner), solids=()),
-                             time_limit_s=time_limit_s, quiet=True, stats=info.update)
-    except MavplanError:
-        return free_bound(scenario, time_limit_s)
-    if info.get("lazy_rounds"):  # optimal under rules between the steps: only the obstacle-free bound is sure
-        return free_bound(scenario, time_limit_s)
-    return max(0.0, relaxed.objective * (1.0 - min(max(relaxed.mip_gap, 0.0), 1.0)))
+    cands: list[tuple[Box, Box | Prism]] = [(b, g) for b, g in zip(scenario.obstacles, scenario.inflated_obstacles)]
+    cands += [(b, p.inflated(d)) for solid in scenario.solids for p in solid.pieces
+              if (b := _inner_box(p, d)) is not None]
+    chosen: set[int] = set()
+    best = 0.0
+    while time.monotonic() < t_end:
+        info: dict = {}
+        relaxed_scn = replace(scenario, obstacles=tuple(cands[i][0] for i in sorted(chosen)), solids=())
+        try:
+            relaxed = solve.plan(relaxed_scn, time_limit_s=max(t_end - time.monotonic(), 0.01), quiet=True,
+                                 stats=info.update)
+        except MavplanError:
+            break
+        if info.get("lazy_rounds") and not HONEST_AFTER_RULES:
+            break
+        best = max(best, relaxed.objective * (1.0 - min(max(relaxed.mip_gap, 0.0), 1.0)))
+        if relaxed.status != "optimal":
+            break
+        pos = relaxed.pos_m
+        entered = {i for i, (_, g) in enumerate(cands) if i not in chosen and _enters(g, pos)}
+        if not entered:
+            break
+        chosen |= entered
+    return best
+
+
+def _enters(shape: Box | Prism, pos_m: np.ndarray) -> bool:
+    if isinstance(shape, Prism):
+        return bool(np.any(shape.contains(pos_m, tol_m=1e-6)))
+    return bool(np.any(points_inside(pos_m, shape, tol_m=1e-6)))
 
 
 def free_bound(scenario: Scenario, time_limit_s: float) -> float:
