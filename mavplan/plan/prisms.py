@@ -27,7 +27,7 @@ import numpy as np
 from scipy import sparse
 
 from mavplan.core.obstacles import label, plan_problems
-from mavplan.core.scenario import Scenario
+from mavplan.core.scenario import Scenario, check_start_envelope
 from mavplan.core.shapes import Prism
 from mavplan.core.trajectory import Trajectory
 from mavplan.errors import InfeasibleError, NoSolutionError, UnsafePlanError
@@ -200,6 +200,7 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
     t0 = time.monotonic()
     deadline = t0 + time_limit_s
     progress = solve.Progress(quiet, f"{scenario.name}: ", t0=t0)
+    check_start_envelope(scenario)  # exit 9 before solving, as for boxes
     steps = solve.reachability_check(scenario)
     boxes_only = replace(scenario, solids=())
     box_cuts: set[tuple[int, int]] = set()
