@@ -155,7 +155,7 @@ def render_mission_outputs(args: argparse.Namespace, mission: Mission, scenario:
     if args.geojson:
         texts[args.geojson] = geojson.write_geojson(mission, scenario, traj)
     if args.params:
-        comment = "\n".join([f"scenario {scenario.name} ({scenario.source})", *param_notes(mission.params)])
+        comment = "\n".join([f"scenario {scenario.name} ({scenario.source})", *param_notes(mission.params, scenario)])
         texts[args.params] = parm.write_params(mission, comment=comment)
     return texts
 

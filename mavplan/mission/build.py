@@ -263,7 +263,7 @@ def plan_mission(scenario: Scenario, traj: Trajectory, options: MissionOptions =
     return MissionBuild(mission=mission, selection=sel, flown_m=flown_m, notes=tuple(notes),
                         min_leg_clearance_m=clearance,
                         loiter_center_m=None if loiter_center is None else tuple(float(v) for v in loiter_center),
-                        loiter_radius_m=loiter_r if o.end == "loiter" else None, param_notes=param_notes(params))
+                        loiter_radius_m=loiter_r if o.end == "loiter" else None, param_notes=param_notes(params, scenario))
 
 
 def build_mission(scenario: Scenario, traj: Trajectory, options: MissionOptions = MissionOptions()) -> mi.Mission:

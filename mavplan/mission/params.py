@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from mavplan.core.aircraft import G_M_S2
 from mavplan.core.scenario import Scenario
 from mavplan.mission.options import EndBehaviour
 from mavplan.mission.waypoints import Selection
@@ -23,6 +24,11 @@ HDEM_TCONST_DOC_MIN_S = 1.0
 """The lower end of TECS_HDEM_TCONST's documented range (AP_TECS.cpp: 1.0–5.0 s)."""
 HDEM_TCONST_MIN_S = 0.5
 """The smallest TECS_HDEM_TCONST written: below the documented range on purpose (``param_notes``)."""
+ENVELOPE_PITCH_HEADROOM_DEG = 5.0
+"""PTCH_LIM_MAX_DEG / PTCH_LIM_MIN_DEG beyond the envelope's steepest flight-path angles (the angle of attack,
+TECS_PITCH_MAX's own headroom, and room to catch up)."""
+TECS_VERT_ACC_RANGE_M_S2 = (1.0, 10.0)
+"""TECS_VERT_ACC's documented range (AP_TECS.cpp)."""
 
 
 def _round_up(x: float, step: float) -> float:
@@ -101,6 +107,8 @@ def ardupilot_params(scenario: Scenario, sel: Selection, wp_radius_m: int, loite
     params.append(("TECS_PITCH_MAX", pitch_max))
     if pitch_max > 20.0:
         params.append(("PTCH_LIM_MAX_DEG", pitch_max))
+    if scenario.vehicle.has_envelope:
+        params = _held_to_envelope(scenario, params, speed)
     if loiter_radius_m is not None:
         params.append(("WP_LOITER_RAD", float(round(abs(loiter_radius_m)))))
     if end == "rtl":
@@ -108,12 +116,89 @@ def ardupilot_params(scenario: Scenario, sel: Selection, wp_radius_m: int, loite
     return tuple(params)
 
 
-def param_notes(params: tuple[tuple[str, float], ...]) -> tuple[str, ...]:
-    """One line per parameter whose value lies outside ArduPilot's documented range, saying why."""
-    notes = []
+def _a_xy_max_m_s2(scenario: Scenario) -> float:
+    """The largest horizontal acceleration the plan may use: the per-axis a_max box's |a_xy|, within g·tan(bank_max)."""
+    ax, ay = scenario.vehicle.a_max_m_s2[0], scenario.vehicle.a_max_m_s2[1]
+    a_xy = math.hypot(ax, ay)
+    turn = scenario.vehicle.turn_accel_max_m_s2
+    return a_xy if turn is None else min(a_xy, turn)
+
+
+def _held_to_envelope(scenario: Scenario, params: list[tuple[str, float]], speed_m_s: np.ndarray
+                      ) -> list[tuple[str, float]]:
+    """The parameters that hold ArduPlane to the envelope the plan assumed (``[vehicle]`` envelope keys, a_max).
+
+    Replaces the plan-scaled AIRSPEED_MAX / TECS_CLMB_MAX / TECS_SINK_MAX and adds AIRSPEED_MIN,
+    STALL_PREVENTION, ROLL_LIMIT_DEG, TECS_VERT_ACC and the pitch limits; ``param_notes`` gives each rule.
+    """
+    v = scenario.vehicle
+    p = dict(params)
+    roll = math.degrees(math.atan(_a_xy_max_m_s2(scenario) / G_M_S2))
+    if v.bank_max_deg is not None:
+        roll = min(roll, v.bank_max_deg)
+    roll_deg = float(max(math.floor(roll + 1e-9), 5))
+    # STALL_PREVENTION caps the bank at acos((AIRSPEED_MIN / V)^2): ROLL_LIMIT_DEG must stay allowed at the
+    # slowest planned speed, so AIRSPEED_MIN <= V_lo * sqrt(cos(ROLL_LIMIT_DEG))
+    # the slowest planned speed: the envelope's airspeed_min, which the plan keeps to (else the 1st percentile
+    # of the pieces' speeds: the piece into the exact goal can be short)
+    v_lo = v.airspeed_min_m_s if v.airspeed_min_m_s is not None else float(np.percentile(speed_m_s, 1.0))
+    as_min = max(math.floor(2 * v_lo * math.sqrt(math.cos(math.radians(roll_deg)))) / 2, 5.0)
+    p["AIRSPEED_MIN"] = as_min
+    p["STALL_PREVENTION"] = 1.0
+    if v.airspeed_max_m_s is not None:
+        p["AIRSPEED_MAX"] = float(max(math.floor(v.airspeed_max_m_s), math.ceil(p["AIRSPEED_CRUISE"])))
+    p["AIRSPEED_CRUISE"] = min(max(p["AIRSPEED_CRUISE"], as_min), p["AIRSPEED_MAX"])
+    p["ROLL_LIMIT_DEG"] = roll_deg
+    if v.climb_rate_max_m_s is not None:
+        p["TECS_CLMB_MAX"] = math.floor(v.climb_rate_max_m_s * 10) / 10
+    if v.sink_rate_max_m_s is not None:
+        p["TECS_SINK_MAX"] = math.floor(v.sink_rate_max_m_s * 10) / 10
+    lo, hi = TECS_VERT_ACC_RANGE_M_S2
+    p["TECS_VERT_ACC"] = min(max(math.floor(float(v.a_max_m_s2[2]) * 10) / 10, lo), hi)
+    v_slow = v.airspeed_min_m_s if v.airspeed_min_m_s is not None else as_min
+    climb_deg = math.degrees(math.atan2(p["TECS_CLMB_MAX"], v_slow))
+    sink_deg = math.degrees(math.atan2(p["TECS_SINK_MAX"], v_slow))
+    p["PTCH_LIM_MAX_DEG"] = float(max(math.ceil(climb_deg + ENVELOPE_PITCH_HEADROOM_DEG), p["TECS_PITCH_MAX"]))
+    p["PTCH_LIM_MIN_DEG"] = -float(math.ceil(sink_deg + ENVELOPE_PITCH_HEADROOM_DEG))
+    return list(p.items())
+
+
+def param_notes(params: tuple[tuple[str, float], ...], scenario: Scenario | None = None) -> tuple[str, ...]:
+    """One line per parameter whose value lies outside ArduPilot's documented range, saying why; with
+    ``scenario`` (one with an envelope), also one line per limit held to the envelope, saying how it was derived."""
+    notes = list(_envelope_notes(dict(params), scenario)) if scenario is not None else []
     value = dict(params).get("TECS_HDEM_TCONST")
     if value is not None and value < HDEM_TCONST_DOC_MIN_S:
         notes.append(f"TECS_HDEM_TCONST {value:g} is below ArduPilot's documented 1.0-5.0 s on purpose: the height "
                      f"demand filter lags a climb by rate x time constant, and with the default 3 s ArduPlane SITL ran "
                      f"~5 m low into a box on paper-2; 0.5 s flew clear (docs/mission.md)")
     return tuple(notes)
+
+
+def _envelope_notes(p: dict[str, float], scenario: Scenario) -> tuple[str, ...]:
+    """How each envelope-held parameter in ``p`` was derived (for the ``.parm``'s comment lines)."""
+    v = scenario.vehicle
+    if not v.has_envelope or "ROLL_LIMIT_DEG" not in p:
+        return ()
+    a_xy = _a_xy_max_m_s2(scenario)
+    ax, ay, az = v.a_max_m_s2
+    env = lambda x, unit: "-" if x is None else f"{x:g} {unit}"  # noqa: E731
+    rules = {
+        "AIRSPEED_MIN": "the slowest planned speed x sqrt(cos ROLL_LIMIT_DEG), 0.5 m/s steps: with STALL_PREVENTION "
+                        "ArduPlane caps the bank at acos((AIRSPEED_MIN/V)^2), so the limit bank stays allowed "
+                        f"(envelope airspeed_min {env(v.airspeed_min_m_s, 'm/s')})",
+        "STALL_PREVENTION": "the bank limit of AIRSPEED_MIN above holds, as the flight emulation assumes",
+        "AIRSPEED_MAX": f"the envelope's airspeed_max {env(v.airspeed_max_m_s, 'm/s')} (at least AIRSPEED_CRUISE)",
+        "AIRSPEED_CRUISE": "the mean planned speed, within AIRSPEED_MIN..AIRSPEED_MAX",
+        "ROLL_LIMIT_DEG": f"min(bank_max {env(v.bank_max_deg, 'deg')}, atan(|a_max_xy| {a_xy:.2f} m/s^2 / g) = "
+                          f"{math.degrees(math.atan(a_xy / G_M_S2)):.1f} deg) from a_max ({ax:g}, {ay:g}), "
+                          "whole degrees down",
+        "TECS_CLMB_MAX": f"the envelope's climb_rate_max {env(v.climb_rate_max_m_s, 'm/s')}",
+        "TECS_SINK_MAX": f"the envelope's sink_rate_max {env(v.sink_rate_max_m_s, 'm/s')}",
+        "TECS_VERT_ACC": f"a_max_z {az:g} m/s^2, within the documented 1-10 m/s^2 (TECS limits the pitch demand's "
+                         "rate to TECS_VERT_ACC / TAS)",
+        "PTCH_LIM_MAX_DEG": f"atan(TECS_CLMB_MAX / airspeed_min) + {ENVELOPE_PITCH_HEADROOM_DEG:g} deg, at least "
+                            "TECS_PITCH_MAX",
+        "PTCH_LIM_MIN_DEG": f"-(atan(TECS_SINK_MAX / airspeed_min) + {ENVELOPE_PITCH_HEADROOM_DEG:g} deg)",
+    }
+    return tuple(f"{name} {p[name]:g}: {rule}" for name, rule in rules.items() if name in p)
