@@ -16,6 +16,7 @@ from mavplan.core.scenario import Scenario
 from mavplan.errors import InputError
 from mavplan.mission import items as mi
 from mavplan.mission.enu import mission_enu, positional_items
+from mavplan.mission.home import first_item_seq
 
 
 @dataclass(frozen=True)
@@ -39,14 +40,13 @@ def route(scenario: Scenario, mission: mi.Mission) -> tuple[list[Nav], tuple[flo
     navs: list[Nav] = []
     leading: list[float] = []
     pending: list[float] = []
-    first_home = mission.autopilot == "ardupilot"
-    for k, item in enumerate(mission.items):
-        if first_home and k == 0:
-            continue
+    for item in mission.items[first_item_seq(mission.autopilot):]:  # the home-row rule (mavplan.mission.home)
         if item.command == mi.CMD_DO_CHANGE_SPEED:
             if item.param2 > 0 and int(round(item.param1)) in (0, 1):  # airspeed (0) or groundspeed (1)
                 pending.append(float(item.param2))
             continue
+        if item.command == mi.CMD_NAV_TAKEOFF:
+            continue  # the flight starts airborne at the start: a take-off (PX4's keeps its position) is not flown
         if item.seq in by_seq:
             if navs:
                 prev = navs[-1]
@@ -56,7 +56,7 @@ def route(scenario: Scenario, mission: mi.Mission) -> tuple[list[Nav], tuple[flo
             pending = []
             radius = float(min(int(abs(item.param2)), 255)) if item.command == mi.CMD_NAV_WAYPOINT else 0.0
             navs.append(Nav(item.seq, item.command, np.asarray(by_seq[item.seq], float), radius, ()))
-        elif item.command in (mi.CMD_NAV_RETURN_TO_LAUNCH, mi.CMD_NAV_LAND, mi.CMD_NAV_TAKEOFF):
+        elif item.command in (mi.CMD_NAV_RETURN_TO_LAUNCH, mi.CMD_NAV_LAND):
             continue
     if navs and pending:
         prev = navs[-1]

@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from mavplan.flight.fly import fly_mission
 from mavplan.mission import items as mi
 from mavplan.errors import InputError, UnsafePlanError
 from mavplan.core.geometry import points_inside, segment_intersects_box
@@ -462,8 +463,6 @@ def test_takeoff_mission_from_a_start_20_m_high_or_more_is_flown_without_an_out_
     # With the start >= 20 m high the take-off item sat on the start point (home, at the start height);
     # a flight begun at the start flew 400 m back to the first lead-in point and returned (vx down to
     # -17 m/s), timing out after 75 s instead of reaching the goal in 15 s.
-    from mavplan.flight.fly import fly_mission
-
     scenario, traj = _raised(25.0)
     assert scenario.start_pos_m[2] >= 20.0
     m = build_mission(scenario, traj, MissionOptions(takeoff=True))
@@ -473,6 +472,23 @@ def test_takeoff_mission_from_a_start_20_m_high_or_more_is_flown_without_an_out_
     assert log.end_reason == "goal"
     heading = np.asarray(scenario.start_vel_m_s[:2]) / np.linalg.norm(scenario.start_vel_m_s[:2])
     assert float(np.min(log.vel_m_s[:, :2] @ heading)) > 0.0  # never flies back along the start heading
+    assert log.t_s[-1] < traj.t_s[-1] + 5.0
+
+
+@pytest.mark.slow
+@pytest.mark.sim
+def test_px4_takeoff_mission_from_a_high_start_is_flown_without_an_out_and_back():
+    # PX4's NAV_TAKEOFF keeps its position (home at the take-off height): for a start 25 m high that is the start
+    # point, and the validator took it as passed and flew back to the first lead-in point.  The flight starts
+    # airborne, so no take-off item is flown (one home-row rule, mavplan.mission.home, for both autopilots).
+    scenario, traj = _raised(25.0)
+    m = build_mission(scenario, traj, MissionOptions(takeoff=True, autopilot="px4"))
+    takeoff = next(it for it in m.items if it.command == mi.CMD_NAV_TAKEOFF)
+    assert (takeoff.x_lat_e7, takeoff.y_lon_e7) != (0, 0)
+    log = fly_mission(scenario, m)
+    assert log.end_reason == "goal"
+    heading = np.asarray(scenario.start_vel_m_s[:2]) / np.linalg.norm(scenario.start_vel_m_s[:2])
+    assert float(np.min(log.vel_m_s[:, :2] @ heading)) > 0.0
     assert log.t_s[-1] < traj.t_s[-1] + 5.0
 
 
