@@ -172,6 +172,29 @@ def run_case(data: dict, time_limit_s: float, fly: bool, extra_solids=()) -> dic
     return row
 
 
+def compare_with_boxes(n: int, span_m: float, seed: int, time_limit_s: float) -> None:
+    """A city of boxes only, planned by the exact box search and again with every box given as a polygon
+    (the prisms path): the same problem, so the same optimum; prints both."""
+    from mavplan.plan.solve import plan
+
+    data = make_city(3 * n, span_m, seed)
+    data["obstacles"] = [o for o in data["obstacles"] if "min_m" in o][:n]
+    as_poly = dict(data, obstacles=[{"polygon_m": [[o["min_m"][0], o["min_m"][1]], [o["max_m"][0], o["min_m"][1]],
+                                                   [o["max_m"][0], o["max_m"][1]], [o["min_m"][0], o["max_m"][1]]],
+                                     "z_min_m": o["min_m"][2], "z_max_m": o["max_m"][2]} for o in data["obstacles"]])
+    out = []
+    for label, d in (("boxes (search)", data), ("polygons (prisms)", as_poly)):
+        t0 = time.monotonic()
+        try:
+            tr = plan(scenario_from_dict(d, source=d["name"]), time_limit_s=time_limit_s, quiet=True)
+            out.append((label, tr.status, tr.objective, tr.mip_gap, time.monotonic() - t0))
+        except MavplanError as exc:
+            out.append((label, type(exc).__name__, math.nan, math.nan, time.monotonic() - t0))
+    for label, st, obj, gap, secs in out:
+        print(f"{data['name']:<22} {n:>3} boxes as {label:<18} {st:<9} objective {obj:9.4f} gap {gap:7.2%} "
+              f"{secs:6.2f} s", flush=True)
+
+
 def _fmt(v, spec: str) -> str:  # noqa: ANN001
     if v is None:
         return "-"
@@ -201,7 +224,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--fly", action="store_true", help="fly each plan in JSBSim and report the flown clearance")
     ap.add_argument("--geojson-city", action="store_true", help="add the GeoJSON city of bench/city_geojson.py")
+    ap.add_argument("--compare-boxes", action="store_true",
+                    help="only: cities of boxes planned by the box search and as polygons by the prisms path")
     a = ap.parse_args(argv)
+    if a.compare_boxes:
+        for n in (int(x) for x in a.sizes.split(",")):
+            for seed in range(1, a.seeds + 1):
+                compare_with_boxes(n, float(a.spans_km.split(",")[0]) * 1000, seed, a.time_limit)
+        return 0
     print(f"{'city':<22} {'obst':>4} {'piece':>5} {'N':>4} {'bins':>7} {'result':<16} {'first':>7} {'final':>7} "
           f"{'gap':>7} {'cost':>7} {'bound':>7} {'len':>6} {'vis2d':>6} {'ratio':>6} {'ok':>5} {'flown':>6}")
     rows = []

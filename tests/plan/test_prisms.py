@@ -52,7 +52,11 @@ def test_path_around_a_u_shaped_building_and_a_mast_misses_the_real_shapes() -> 
         assert np.min(np.hypot(*(arc[:, :2] - mast.center_m).T)) >= mast.radius_m - 1e-6, k
 
 
-def test_a_box_given_as_a_polygon_has_the_same_optimum_as_the_box() -> None:
+@pytest.mark.parametrize("milp_only", [False, pytest.param(True, marks=pytest.mark.slow)])
+def test_a_box_given_as_a_polygon_has_the_same_optimum_as_the_box(milp_only, monkeypatch) -> None:  # noqa: ANN001
+    if milp_only:  # no first plan and no bound from the box search: HiGHS's MILP over the half-spaces alone
+        monkeypatch.setattr(prisms, "box_plan", lambda *a: None)
+        monkeypatch.setattr(prisms, "lower_bound", lambda *a: 0.0)
     box = {"min_m": [10.0, 0.0, 0.0], "max_m": [30.0, 30.0, 40.0]}
     d = copy.deepcopy(BASE)
     d["planner"].update(horizon_s=10.0, dt_s=0.5)
