@@ -16,9 +16,9 @@ limits, as linear pieces that never allow more than the vehicle may do:
   r/cos(π/M) = 1.0086·r (M = 24) in the directions of the polygon's corners.
 
 The search (``mavplan.plan.search``) branches on the sector of a step as it branches on the faces of a box; a
-sector fixed at step k, or the known heading of step 0, implies for step k ± m (m·δ + half the sector < 90°) that
-the heading is within α_m = π/M + m·δ of the sector's centre, so u_j·v ≥ V_min·cos α_m — valid rows for every
-plan of the model that make a sector bind its neighbours (``sector_rows``).
+sector fixed at step k, or the known heading of step 0, implies for step k ± m that the heading is within
+α_m = π/M + m·δ of the sector's centre, so u_j·v ≥ V_min·cos α_m — valid rows for every plan of the model that
+make a sector bind its neighbours (``sector_rows``; written while cos α_m ≥ 0.5).
 """
 
 from __future__ import annotations
@@ -156,27 +156,30 @@ def sector_distance(j1: int, j2: int) -> int:
     return min(d, SECTORS - d)
 
 
+NEIGHBOUR_COS_MIN = 0.5
+"""Rows for the neighbours of a heading are written while cos α_m ≥ this (weaker rows cost more than they cut)."""
+
+
 def heading_rows(lim: Limits, layout, rows: Rows, k: int, theta: float, half_rad: float, n_steps: int,  # noqa: ANN001
                  speed_m_s: float) -> None:
     """Rows for the steps around k implied by "step k heads within ``half_rad`` of ``theta`` at ≥ ``speed_m_s``":
-    step k ± m heads within α = half + m·δ, so u·v ≥ V_min·cos α and v lies in the cone of half-width α
-    (while α < 90°); at step k itself u·v ≥ ``speed_m_s``.  Valid for every plan of the model."""
+    at step k itself u·v ≥ ``speed_m_s`` inside the cone of half-width ``half_rad`` (when ``speed_m_s`` is
+    finite); step k ± m heads within α = half + m·δ, so u·v ≥ V_min·cos α (while cos α ≥ ``NEIGHBOUR_COS_MIN``).
+    Valid for every plan of the model."""
     u = (math.cos(theta), math.sin(theta))
-    for m in range(0, n_steps + 1):
-        alpha = half_rad + m * lim.heading_step_rad
-        if alpha >= 0.5 * math.pi - 1e-6:
+    if math.isfinite(speed_m_s):
+        cx, cy = layout.vel(k, 0), layout.vel(k, 1)
+        rows.add([cx, cy], [u[0], u[1]], speed_m_s, math.inf)
+        a, b = theta - half_rad, theta + half_rad  # heading within [a, b]
+        rows.add([cx, cy], [-math.sin(a), math.cos(a)], 0.0, math.inf)
+        rows.add([cx, cy], [math.sin(b), -math.cos(b)], 0.0, math.inf)
+    for m in range(1, n_steps + 1):
+        c = math.cos(half_rad + m * lim.heading_step_rad)
+        if half_rad + m * lim.heading_step_rad >= 0.5 * math.pi or c < NEIGHBOUR_COS_MIN:
             break
-        if m == 0 and speed_m_s == -math.inf:
-            continue  # the known step 0 itself
-        need = speed_m_s if m == 0 else lim.speed_min_xy_m_s * math.cos(alpha)
-        for kk in {k - m, k + m}:
-            if not 0 <= kk <= n_steps:
-                continue
-            cx, cy = layout.vel(kk, 0), layout.vel(kk, 1)
-            rows.add([cx, cy], [u[0], u[1]], need, math.inf)
-            a, b = theta - alpha, theta + alpha  # heading within [a, b]
-            rows.add([cx, cy], [-math.sin(a), math.cos(a)], 0.0, math.inf)
-            rows.add([cx, cy], [math.sin(b), -math.cos(b)], 0.0, math.inf)
+        for kk in (k - m, k + m):
+            if 0 <= kk <= n_steps:
+                rows.add([layout.vel(kk, 0), layout.vel(kk, 1)], [u[0], u[1]], lim.speed_min_xy_m_s * c, math.inf)
 
 
 def sector_rows(lim: Limits, layout, rows: Rows, k: int, j: int, n_steps: int) -> None:  # noqa: ANN001

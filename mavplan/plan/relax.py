@@ -65,6 +65,7 @@ class NodeLP:
         self.n_base = h.getNumRow()
         self._node_sectors: tuple[tuple[int, int], ...] = ()
         self._polygon_done: set[tuple[str, int, int]] = set()
+        self._sector_n_rows: dict[tuple[int, int], int] = {}
 
     def _add(self, rows: Rows) -> None:
         if len(rows):
@@ -73,15 +74,22 @@ class NodeLP:
                            starts, idx, val)
 
     def _set_sectors(self, sectors: tuple[tuple[int, int], ...]) -> None:
-        """Load the node's sector rows (after the base rows) unless they are loaded already."""
+        """Load the node's sector rows after the base rows: keep the loaded ones the node shares (a child
+        extends its parent's sectors, siblings share all but the last), delete the rest, add the missing."""
         if sectors == self._node_sectors:
             return
-        extra = self.h.getNumRow() - self.n_base
+        keep = 0
+        while keep < min(len(sectors), len(self._node_sectors)) and sectors[keep] == self._node_sectors[keep]:
+            keep += 1
+        first = self.n_base + sum(self._sector_n_rows[s] for s in self._node_sectors[:keep])
+        extra = self.h.getNumRow() - first
         if extra:
-            self.h.deleteRows(extra, np.arange(self.n_base, self.n_base + extra, dtype=np.int32))
+            self.h.deleteRows(extra, np.arange(first, first + extra, dtype=np.int32))
         rows = Rows()
-        for k, j in sectors:
+        for k, j in sectors[keep:]:
+            before = len(rows)
             env.sector_rows(self.lim, self.lay, rows, k, j, self.n)
+            self._sector_n_rows[(k, j)] = len(rows) - before
         self._add(rows)
         self._node_sectors = sectors
 

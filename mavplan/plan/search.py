@@ -193,6 +193,8 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
                 unknown = True
                 return None
         if xy_lp is not None and (new_sector or any(i < 2 for i in redo)):
+            if not sectors and costs[0] + costs[1] + costs[2] >= ub - rel_gap * max(abs(ub), 1e-9):
+                return None  # the separate optima bound the coupled one already
             if not sectors and coupling_holds(xs):
                 xy = None
             else:
