@@ -40,6 +40,8 @@ MAX_LAZY_ROUNDS = solve.MAX_LAZY_ROUNDS
 WARM_FRACTION = 0.25
 """Share of the time limit the first plan (around boxes that hold the pieces, by the exact box search) may take."""
 BOUND_FRACTION = 0.15
+RESERVE_FRACTION = 0.08
+"""Share of the time limit kept back from HiGHS for loading its model and verifying its plan."""
 """Share of the time limit the lower bound (the box search on boxes inside the pieces) may take."""
 """Share of the time limit the first plan (around boxes that hold the pieces, by the exact box search) may take."""
 
@@ -264,7 +266,8 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
                     solid_binaries=len(faces_of))
         started = time.monotonic()
         x0 = None if warm is None else start_vector(scenario, model, faces_of, warm)
-        remaining = deadline - time.monotonic()  # building the rows took some of it
+        # building the rows took some of the time; passing the model to HiGHS and checking its plan take more
+        remaining = deadline - time.monotonic() - RESERVE_FRACTION * time_limit_s
         if remaining <= 0.05 * time_limit_s and warm is not None:
             remaining = 0.01  # no time left for HiGHS: the first plan, with the gap to the lower bound
         res = solve.run_highs(model, max(remaining, 0.01), progress, start=x0)
