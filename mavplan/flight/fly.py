@@ -42,6 +42,10 @@ from mavplan.mission import items as mi
 
 NAV_HZ = 10
 """ArduPlane's navigation (L1, waypoint switching) rate."""
+ROLL_I_MAX = 0.666 * 0.436
+"""The roll loop's integrator limit: RLL_RATE_IMAX's default 0.666 of full aileron (0.436 rad) travel."""
+SLOPE_MIN_HEIGHT_M = 20.0
+"""Below this height above home ArduPlane climbs to the next waypoint at once (``Plane::setup_glide_slope``)."""
 EndReason = Literal["goal", "timeout", "diverged", "crashed"]
 """Why a flight ended: the goal's waypoint was reached, the time ran out, the state went non-finite, or the
 aircraft fell 50 m below the home's height."""
@@ -214,7 +218,9 @@ def fly_mission(scenario: Scenario, mission: mi.Mission,
         if past_finish_line(pos, prev_wp, nxt) and k != k0:
             prev_wp = pos.copy()
         offset = nxt[2] - prev_wp[2]
-        if not (nxt[2] > pos[2] and abs(offset) >= p.glide_slope_min_m > 0):
+        # Plane::setup_glide_slope (AUTO): a slope from prev_WP only above 20 m or when descending (the aircraft
+        # above the next waypoint), and set_offset_altitude_location drops one under GLIDE_SLOPE_MIN
+        if not ((pos[2] > SLOPE_MIN_HEIGHT_M or pos[2] > nxt[2]) and abs(offset) >= p.glide_slope_min_m > 0):
             offset = 0.0
         if k + 1 < len(navs) and navs[k + 1].command == mi.CMD_NAV_WAYPOINT:
             turn = wrap_pi(math.radians(bearing(nxt, navs[k + 1].pos_m) - bearing(prev_wp, nxt)))
@@ -292,7 +298,10 @@ def fly_mission(scenario: Scenario, mission: mi.Mission,
         v_s = max(tas, 8.0)
         scale = (17.0 / v_s) ** 2
         p_dem = min(max((roll_dem - phi) / 0.4, -2.0), 2.0)
-        i_roll = min(max(i_roll + 0.05 * (roll_dem - phi) * dt, -0.03), 0.03)
+        # the integrator works on the rate error with a large authority, as AP_RollController::_get_rate_out does
+        # (RLL_RATE_IMAX 0.666 of full travel); an angle-error integrator held to ±0.03 left climbing left turns
+        # 3° past ROLL_LIMIT_DEG (paper-1-fw: -19° at a 16° limit)
+        i_roll = min(max(i_roll + 0.3 * (p_dem - pr) * dt, -ROLL_I_MAX), ROLL_I_MAX)
         aileron = (p_dem * (2.0 / (2.0 * v_s)) * 0.26 / 0.08 + scale * 0.08 * (p_dem - pr) + i_roll) / 0.436
         q_turn = G / v_s * math.sin(phi) * math.tan(phi) if abs(phi) < 1.3 else 0.0
         e_th = pitch_dem - theta
