@@ -28,6 +28,7 @@ from mavplan.errors import InputError, UnsafePlanError
 from mavplan.mission import items as mi
 from mavplan.mission.enu import flown_from_mission, mission_enu, positional_items
 from mavplan.mission.fences import build_fence, fence_items
+from mavplan.mission.flyability import turn_demand
 from mavplan.mission.home import AUTOPILOTS, has_home_row
 from mavplan.mission.items import home_item
 from mavplan.mission.legs import (added_leg_blocker, box_label, grown_pieces, leg_hit, real_solid_hit, ring_conflict,
@@ -239,6 +240,11 @@ def plan_mission(scenario: Scenario, traj: Trajectory, options: MissionOptions =
     params: tuple[tuple[str, float], ...] = ()
     if has_home_row(o.autopilot):  # ArduPilot: the parameters the mission needs (PX4 missions carry none)
         params = ardupilot_params(scenario, sel, int(np.floor(np.median(radii) + 0.5)), loiter_r, o.end)
+    held = dict(params)
+    if "ROLL_LIMIT_DEG" in held:  # held to an envelope: say where the plan's turns cannot be flown as planned
+        demand = turn_demand(traj, held["AIRSPEED_CRUISE"], held["ROLL_LIMIT_DEG"], held["TECS_CLMB_MAX"])
+        if not demand.flyable:
+            notes.append(demand.note())
     if o.fence:
         fence = build_fence(scenario, np.array(flown), loiter_center, loiter_r)
         fence_rows, notes = fence.items, notes + list(fence.notes)
