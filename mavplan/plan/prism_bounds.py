@@ -23,7 +23,7 @@ from mavplan.core.scenario import Box, Scenario
 from mavplan.core.shapes import Prism
 from mavplan.core.trajectory import Trajectory
 from mavplan.errors import MavplanError
-from mavplan.plan import solve
+from mavplan.plan import boxes as solve
 
 
 HONEST_AFTER_RULES = hasattr(solve, "_honest")

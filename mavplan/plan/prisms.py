@@ -32,7 +32,7 @@ from mavplan.core.shapes import Prism
 from mavplan.core.trajectory import Trajectory
 from mavplan.errors import InfeasibleError, NoSolutionError, UnsafePlanError
 from mavplan.plan import model as milp
-from mavplan.plan import solve, verify
+from mavplan.plan import boxes as solve, verify
 from mavplan.plan.layout import FACES
 from mavplan.plan.prism_bounds import box_plan, lower_bound
 

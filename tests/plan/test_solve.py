@@ -173,7 +173,7 @@ def test_eq5_prediction_into_a_box_is_infeasible_before_solving():
 def test_fallback_to_highs_milp_reaches_the_same_optimum(monkeypatch):
     # when the search has no plan by FALLBACK_FRACTION of the time limit, HiGHS's MILP on the tightened model
     # takes over; it solves the same problem
-    from mavplan.plan import solve
+    from mavplan.plan import boxes
 
     d = small_scenario(4)
     d["planner"]["safety_margin_m"] = 6.0  # wide enough at dt = 1 s that no chord cuts a box
@@ -181,7 +181,7 @@ def test_fallback_to_highs_milp_reaches_the_same_optimum(monkeypatch):
     st: dict = {}
     ours = plan(s, time_limit_s=60, quiet=True, stats=st.update)
     assert st["lazy_rounds"] == 0 and st["method"].startswith("branch-and-bound")
-    monkeypatch.setattr(solve, "FALLBACK_FRACTION", 0.0)
+    monkeypatch.setattr(boxes, "FALLBACK_FRACTION", 0.0)
     st = {}
     fb = plan(s, time_limit_s=60, quiet=True, stats=st.update)
     assert st["method"] == "HiGHS MILP (fallback)" and st["lazy_rounds"] == 0
