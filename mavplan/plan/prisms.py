@@ -35,12 +35,16 @@ from mavplan.plan import model as milp
 from mavplan.plan import boxes as solve, verify
 from mavplan.plan.layout import FACES
 from mavplan.plan.prism_bounds import box_plan, lower_bound
+from mavplan.plan.prism_polish import polish
 
 MAX_LAZY_ROUNDS = solve.MAX_LAZY_ROUNDS
 WARM_FRACTION = 0.25
 """Share of the time limit the first plan (around boxes that hold the pieces, by the exact box search) may take."""
 BOUND_FRACTION = 0.15
 RESERVE_FRACTION = 0.08
+"""Share of the time limit kept back from HiGHS for loading its model and verifying its plan."""
+POLISH_FRACTION = 0.15
+"""Share of the time limit the polishing LPs of the first plan may take (``mavplan.plan.prism_polish``)."""
 """Share of the time limit kept back from HiGHS for loading its model and verifying its plan."""
 """Share of the time limit the lower bound (the box search on boxes inside the pieces) may take."""
 """Share of the time limit the first plan (around boxes that hold the pieces, by the exact box search) may take."""
@@ -75,7 +79,7 @@ def add_solids(scenario: Scenario, model: milp.Model, intersample: frozenset[tup
     n0 = model.A.shape[1]
     r, c, v, rlo, rhi = [], [], [], [], []
     n_new = 0
-    faces_of: list[tuple[tuple[int, ...], np.ndarray, float]] = []  # per new binary: (steps, normal, offset)
+    faces_of: list[tuple[tuple[int, ...], np.ndarray, float, int]] = []  # per new binary: steps, normal, offset, group
 
     def row(entries: list[tuple[int, float]], low: float) -> None:
         k = len(rlo)
@@ -97,12 +101,13 @@ def add_solids(scenario: Scenario, model: milp.Model, intersample: frozenset[tup
             raise ValueError(f"step {steps[0]} cannot get beyond any face of {what}")
         one = len(faces) == 1
         sel = []
+        gid = len(rlo)  # the group: the binaries of one step (or step pair) and one piece
         for f in faces:
             col = None if one else n0 + n_new
             if not one:
                 n_new += 1
                 sel.append(col)
-                faces_of.append((steps, normals[f], float(offs[f])))
+                faces_of.append((steps, normals[f], float(offs[f]), gid))
             for (mn, _), k in zip(mins, steps):
                 big = offs[f] - mn[f]
                 if big <= 0:
@@ -191,7 +196,7 @@ def start_vector(scenario: Scenario, model: milp.Model, faces_of: list, traj: Tr
             face = boxes[b].max_m[i] if sg > 0 else boxes[b].min_m[i]
             sides[(k, b, s)] = float(pos[k, i] >= face - 1e-7 if sg > 0 else pos[k, i] <= face + 1e-7)
     x = lay.pack(pos, traj.vel_m_s, traj.acc_m_s2, traj.arrival_step, sides)[:lay.n_cols]
-    extra = [float(all(nrm @ pos[k] >= off - 1e-7 for k in steps)) for steps, nrm, off in faces_of]
+    extra = [float(all(nrm @ pos[k] >= off - 1e-7 for k in steps)) for steps, nrm, off, _ in faces_of]
     x = np.concatenate([x, extra])
     return x if len(x) == model.A.shape[1] else None
 
@@ -211,11 +216,12 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
     info: dict = {"formulation": "mavplan", "method": "HiGHS MILP (prisms)", "n_steps": scenario.planner.n_steps,
                   "lazy_rounds": 0}
     last = ""
-    lower = lower_bound(scenario, BOUND_FRACTION * time_limit_s)
-    warm = box_plan(scenario, min(WARM_FRACTION * time_limit_s, max(deadline - time.monotonic(), 0.01)))
+    warm = box_plan(scenario, WARM_FRACTION * time_limit_s)
     if warm is not None:
         info["first_feasible_s"] = time.monotonic() - t0
         progress.say(f"first plan {warm.objective:.4f}: around the boxes that hold the pieces", force=True)
+    lower = lower_bound(scenario, min(BOUND_FRACTION * time_limit_s, max(deadline - time.monotonic(), 0.01)))
+    progress.say(f"lower bound {lower:.4f}", force=True)
     bound0 = 0.0  # the bound proved before any inter-sample rule (the rules are not in the user's problem)
 
     def done(traj: Trajectory) -> Trajectory:
@@ -265,6 +271,12 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
         info.update(n_cols=int(model.A.shape[1]), n_binaries=model.n_binaries, n_rows=model.n_rows,
                     solid_binaries=len(faces_of))
         started = time.monotonic()
+        if _round == 0 and warm is not None:  # slide the first plan along the faces it chose (LPs)
+            polished = polish(scenario, model, faces_of, warm, POLISH_FRACTION * time_limit_s,
+                              safe=lambda tr: verify.verify(scenario, tr).ok)
+            if polished.objective < warm.objective:
+                progress.say(f"first plan polished: {warm.objective:.4f} -> {polished.objective:.4f}", force=True)
+                warm = polished
         x0 = None if warm is None else start_vector(scenario, model, faces_of, warm)
         # building the rows took some of the time; passing the model to HiGHS and checking its plan take more
         remaining = deadline - time.monotonic() - RESERVE_FRACTION * time_limit_s
