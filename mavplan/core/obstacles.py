@@ -28,7 +28,8 @@ _COMMON = {"z_min_m", "z_max_m", "name"}
 _POLYGON_ALLOWED = POLYGON_KEYS | _COMMON | {"holes_m"}
 _CYLINDER_ALLOWED = CYLINDER_KEYS | _COMMON | {"radius_m"}
 POS_TOL_M = 1e-4
-"""Tolerance on positions against the grown pieces (as ``mavplan.plan.verify``)."""
+"""Tolerance on positions against the grown pieces (the value of ``mavplan.plan.verify.POS_TOL_M``, which core
+cannot import)."""
 
 
 def is_solid_table(table: Any) -> bool:
@@ -104,11 +105,6 @@ def parse_solid(table: dict[str, Any], where: str, origin: "Origin", source: str
     return cylinder(centre, _number(table["radius_m"], f"{prefix}.radius_m"), z_min, z_max, name, where=where_named)
 
 
-def pieces(solids: Iterable[Solid]) -> list[tuple[int, Prism]]:
-    """(index of its solid, convex piece) for every piece of every solid, in order."""
-    return [(s, p) for s, solid in enumerate(solids) for p in solid.pieces]
-
-
 def check_clear(solids: Iterable[tuple[str, Solid]], margin_m: float, points: dict[str, tuple[float, float, float]],
                 source: str) -> None:
     """``InputError`` when a point (start, goal) lies inside a solid grown by the margin; names both.
@@ -178,4 +174,4 @@ def solid_to_dict(solid: Solid) -> dict[str, Any]:
 
 
 __all__ = ["Cylinder", "PolygonPrism", "Prism", "Solid", "check_clear", "is_solid_table", "parse_solid",
-           "pieces", "plan_problems", "solid_to_dict", "with_solids"]
+           "plan_problems", "solid_to_dict", "with_solids"]
