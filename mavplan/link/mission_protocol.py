@@ -346,14 +346,13 @@ def download_items(link: VehicleLink, mission_type: int, timeouts: Timeouts = Ti
             result = int(msg.type)
             if result in (MISSION_ACCEPTED, MISSION_INVALID_SEQUENCE):
                 continue  # stale, or recoverable: re-requested on timeout
+            if result == MISSION_ERROR and count < 0:
+                continue  # ArduPilot never answers REQUEST_LIST so: late answers to re-sent/duplicated items
             if result == MISSION_ERROR and errors < 2:
-                # likely a late answer to an upload's re-sent or duplicated item (ArduPilot answers ERROR for
-                # items outside a transfer); ask again at once, and believe only a third ERROR in a row
+                # likely such a late answer too (ArduPilot answers ERROR for items outside a transfer); ask
+                # again at once, and believe only a third ERROR in a row
                 errors += 1
-                if count < 0:
-                    link.send(req_list)
-                else:
-                    request(len(items))
+                request(len(items))
                 continue
             where = "the mission list" if count < 0 else f"item {len(items)}/{count}"
             raise _nack(what, result, where)
