@@ -80,6 +80,10 @@ def engine_figures(n_seeds: int) -> list[dict]:
     (one, t1, cpu1, up1), (two, t2, cpu2, up2) = runs[1], runs[2]
     rows = [[res.row_of(t.label, t.weather, r) for t, r in zip(tasks, out)] for out in (serial, one, two)]
     same = rows[0] == rows[1] == rows[2]
+    for name, other in (("1 worker", rows[1]), ("2 workers", rows[2])):
+        diff = [a["seed"] + "/" + a["turbulence"] for a, b in zip(rows[0], other) if a != b]
+        if diff:
+            print(f"  {len(diff)} rows of {name} differ from the plain loop's, e.g. {diff[:3]}")
     sim_s = sum(getattr(r, "sim_time_s", 0.0) for r in serial)
     print(f"  speed-up 1 -> 2 workers (wall): {t1 / t2:.2f}x (goal >= 1.8)")
     print(f"  flights/s per worker (wall): plain loop {n / t0:.2f}, Dask 1 worker {n / t1:.2f} (overhead "
@@ -125,9 +129,11 @@ def cli_figures(out: Path, n_seeds: int) -> list[dict]:
     proc = subprocess.Popen(_sweep_cmd(cut, n_seeds, "--force", "--no-plots"))
     while proc.poll() is None and _lines(cut / "flights.csv") < 0.4 * n:
         time.sleep(0.2)
+    at_signal, running = _lines(cut / "flights.csv"), proc.poll() is None
     proc.send_signal(signal.SIGINT)
     rc = proc.wait(timeout=120)
     kept = _lines(cut / "flights.csv")
+    print(f"  SIGINT sent with {at_signal} rows in flights.csv (process still running: {running})", flush=True)
     subprocess.run(_sweep_cmd(cut, n_seeds, "--resume"), check=True)
     t_cut = time.perf_counter() - t0
     same_rows = (whole / "flights.csv").read_bytes() == (cut / "flights.csv").read_bytes()
