@@ -144,11 +144,12 @@ def force_faces(scenario: Scenario, lo: np.ndarray, hi: np.ndarray) -> bool | No
 def segment_face(scenario: Scenario, b: int, s: int) -> float:
     """The face of box b that both ends of a step must be beyond for the step's arc to miss the real box.
 
-    The inflated face, unless the box's margin is thinner than the arc's largest bulge a_max_i·dt²/8 off its
-    chord: then the real face moved out by that bulge.
+    The *real* face moved out by the arc's largest bulge a_max_i·dt²/8 off its chord (issue Flyable §6): the
+    chord is then beyond it, the arc within the bulge of the chord, so the arc misses the real box.  Each end
+    is outside the inflated box anyway (the step constraints); offsetting from the inflated face, as mavplan
+    did before, asked for more than safety needs.
     """
     i, sg = FACES[s]
     real = scenario.obstacles[b]
-    bulge = limits(scenario).acc_max_m_s2[i] * scenario.planner.dt_s ** 2 / 8.0 + 1e-6
-    off = max(scenario.margin_of(b), bulge)
+    off = limits(scenario).acc_max_m_s2[i] * scenario.planner.dt_s ** 2 / 8.0 + 1e-6
     return real.max_m[i] + off if sg > 0 else real.min_m[i] - off
