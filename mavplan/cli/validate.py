@@ -27,7 +27,7 @@ from mavplan.flight.params import params_from
 from mavplan.flight.turbulence import TURBULENCE_LEVELS
 from mavplan.io.mission_file import read_mission
 from mavplan.io.parm import read_params
-from mavplan.mission.build import build_mission, load_saved_plan
+from mavplan.mission.build import load_saved_plan, plan_mission
 from mavplan.plan.solve import plan
 from mavplan.plot.flight_plot import plot_flight
 from mavplan.validate import ValidationReport, validate_flight
@@ -73,15 +73,23 @@ def _load(args: argparse.Namespace) -> tuple[Any, Any, Any]:
             raise InputError(f"--time-limit must be > 0 s, got {args.time_limit}")
         scenario = load_scenario(path)
         traj = plan(scenario, time_limit_s=args.time_limit, quiet=True)
-        return scenario, build_mission(scenario, traj), traj
+        return scenario, _built(args, plan_mission(scenario, traj)), traj
     if suffix == ".json":
         saved = load_saved_plan(path)  # its mission as exported: built with the options the file carries
         planned_for, traj = saved.scenario, saved.trajectory
-        mission = build_mission(planned_for, traj, saved.options_for())
+        mission = _built(args, plan_mission(planned_for, traj, saved.options_for()))
         scenario = load_scenario(args.scenario) if args.scenario else planned_for
         return scenario, mission, traj
     scenario = load_scenario(args.scenario)
     return scenario, read_mission(path), None
+
+
+def _built(args: argparse.Namespace, build: Any) -> Any:
+    """The mission of ``build``; its flyability note (a turn the plan asks faster than TECS lets it fly) to stderr."""
+    for note in build.notes:
+        if note.startswith("flyability") and not args.quiet:
+            print(f"mavplan: note: {note}", file=sys.stderr)
+    return build.mission
 
 
 def _params(args: argparse.Namespace, mission_path: Path) -> tuple[Any, str]:

@@ -209,3 +209,13 @@ def test_a_flight_into_a_box_is_marked_and_fails_under_turbulence_too(tmp_path, 
     assert tower["entry_pos_m"][1] == pytest.approx(190.0, abs=1.0) and tower["entry_t_s"] > 0
     svg = plot.read_text()
     assert "turbulence light" in svg and "seed 3" in svg and svg.count("enters tower") == 2   # both views
+
+
+def test_an_envelope_scenario_says_where_its_plan_is_not_flyable_as_planned(capsys):
+    """paper-2-fw's plan brakes into its first turn faster than TECS can slow the aircraft (issue Flyable §3):
+    `validate` says so on stderr, before its verdict; the flight stays clear of every box and the envelope."""
+    rc = main(["validate", str(MISSIONS / "paper-2-fw.toml"), "--time-limit", "20"])
+    out, err = capsys.readouterr()
+    assert "mavplan: note: flyability:" in err and "ROLL_LIMIT_DEG allows 2.8" in err
+    assert "enters" not in out and "leaves the envelope" not in out
+    assert rc == (0 if "PASS" in out.splitlines()[0] else 8)
