@@ -7,14 +7,20 @@ Heights: ``z`` up in ENU is the height above the origin, i.e. MAVLink's relative
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
 
 from mavplan.errors import InputError
 
-if TYPE_CHECKING:  # only a type here: scenario's obstacle parsing imports this module
-    from mavplan.core.scenario import Origin
+
+@dataclass(frozen=True)
+class Origin:
+    """Geodetic origin of the ENU frame: the mission's home (WGS84, altitude above mean sea level)."""
+
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
 
 
 def enu_to_geodetic(origin: Origin, enu_m: np.ndarray) -> np.ndarray:

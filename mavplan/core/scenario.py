@@ -18,6 +18,7 @@ from typing import Any
 from mavplan.errors import EnvelopeError, InputError
 from mavplan.core.aircraft import AIRCRAFT, G_M_S2
 from mavplan.core.files import read_text
+from mavplan.core.geodesy import Origin  # the ENU frame's origin lives with the ENU conversion; re-exported here
 from mavplan.core.obstacles import Solid, check_clear, is_solid_table, parse_solid, solid_to_dict
 
 Vec3 = tuple[float, float, float]
@@ -44,15 +45,6 @@ class Box:
     def contains(self, p: Vec3, tol_m: float = 0.0) -> bool:
         """True when ``p`` is strictly inside the box shrunk by ``tol_m``."""
         return all(lo + tol_m < c < hi - tol_m for lo, c, hi in zip(self.min_m, p, self.max_m))
-
-
-@dataclass(frozen=True)
-class Origin:
-    """Geodetic origin of the ENU frame: the mission's home (WGS84, altitude above mean sea level)."""
-
-    lat_deg: float
-    lon_deg: float
-    alt_amsl_m: float
 
 
 @dataclass(frozen=True)
