@@ -52,7 +52,8 @@ def _shape(rng: np.random.Generator, cx: float, cy: float) -> tuple[str, list | 
         xy = list(zip(rad * np.cos(ang) + s / 2, rad * np.sin(ang) + s / 2))
     th = float(rng.uniform(0, np.pi))
     c, sn = math.cos(th), math.sin(th)
-    return "polygon", [(cx + c * (x - s / 2) - sn * (y - s / 2), cy + sn * (x - s / 2) + c * (y - s / 2)) for x, y in xy]
+    return "polygon", [(cx + c * (x - s / 2) - sn * (y - s / 2), cy + sn * (x - s / 2) + c * (y - s / 2))
+                       for x, y in xy]
 
 
 def make_city(n: int, span_m: float, seed: int) -> dict:

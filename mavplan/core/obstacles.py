@@ -11,16 +11,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import TYPE_CHECKING, Any, Iterable
+from typing import Any, Iterable
 
 import numpy as np
 
-from mavplan.core.geodesy import geodetic_to_enu
+from mavplan.core.geodesy import Origin, geodetic_to_enu
 from mavplan.core.shapes import Cylinder, PolygonPrism, Prism, Solid, cylinder, polygon_prism
 from mavplan.errors import InputError
-
-if TYPE_CHECKING:
-    from mavplan.core.scenario import Origin
 
 POLYGON_KEYS = {"polygon_m", "polygon_lat_lon_deg"}
 CYLINDER_KEYS = {"center_m", "center_lat_lon_deg"}
@@ -55,7 +52,7 @@ def _pairs(v: Any, where: str) -> list[tuple[float, float]]:
     return [(_number(a, f"{where}[{i}][0]"), _number(b, f"{where}[{i}][1]")) for i, (a, b) in enumerate(v)]
 
 
-def latlon_to_xy(origin: "Origin", lat_lon_deg: Iterable[tuple[float, float]], where: str) -> list[tuple[float, float]]:
+def latlon_to_xy(origin: Origin, lat_lon_deg: Iterable[tuple[float, float]], where: str) -> list[tuple[float, float]]:
     """WGS84 [lat, lon] pairs → ENU (x east, y north) metres about ``origin`` at the origin's altitude."""
     ll = np.asarray(list(lat_lon_deg), float).reshape(-1, 2)
     if np.any(np.abs(ll[:, 0]) > 90.0) or np.any(np.abs(ll[:, 1]) > 180.0):
@@ -64,7 +61,7 @@ def latlon_to_xy(origin: "Origin", lat_lon_deg: Iterable[tuple[float, float]], w
     return [(float(e), float(n)) for e, n in enu[:, :2]]
 
 
-def parse_solid(table: dict[str, Any], where: str, origin: "Origin", source: str = "<scenario>") -> Solid:
+def parse_solid(table: dict[str, Any], where: str, origin: Origin, source: str = "<scenario>") -> Solid:
     """One ``[[obstacles]]`` polygon or cylinder table → a checked ``PolygonPrism`` or ``Cylinder``."""
     prefix = f"{source}: {where}"
     name = table.get("name", "")

@@ -16,21 +16,19 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import shapely
 from shapely.geometry import MultiPolygon, Polygon
 
 from mavplan.core.files import read_json
+from mavplan.core.geodesy import Origin
 from mavplan.core.obstacles import latlon_to_xy
 from mavplan.core.shapes import Solid, cylinder, polygon_prism
 from mavplan.errors import InputError
 
-if TYPE_CHECKING:
-    from mavplan.core.scenario import Origin
 
-
-def load_obstacles(path: str | Path, origin: "Origin", fence_ceiling_m: float | None = None) -> tuple[Solid, ...]:
+def load_obstacles(path: str | Path, origin: Origin, fence_ceiling_m: float | None = None) -> tuple[Solid, ...]:
     """Read ``path`` (GeoJSON, or a QGC ``.plan`` when it holds a ``geoFence``) into solids in ENU metres."""
     path = Path(path)
     doc = read_json(path, "obstacles")  # nesting too deep, huge integers: one InputError naming the file
@@ -87,7 +85,7 @@ def _rings(coords: Any, where: str) -> list[list[tuple[float, float]]]:
     return out
 
 
-def geojson_obstacles(doc: Any, origin: "Origin", source: str) -> tuple[Solid, ...]:
+def geojson_obstacles(doc: Any, origin: Origin, source: str) -> tuple[Solid, ...]:
     """A GeoJSON FeatureCollection (or one Feature) of Polygon / MultiPolygon footprints → solids."""
     if isinstance(doc, dict) and doc.get("type") == "Feature":
         doc = {"type": "FeatureCollection", "features": [doc]}
@@ -137,7 +135,7 @@ def _merge_shared_walls(polys: list[tuple[list, list]], where: str) -> list[tupl
     return [(list(g.exterior.coords), [list(h.coords) for h in g.interiors]) for g in geoms if g.area > 0]
 
 
-def fence_obstacles(doc: dict[str, Any], origin: "Origin", ceiling_m: float | None, source: str) -> tuple[Solid, ...]:
+def fence_obstacles(doc: dict[str, Any], origin: Origin, ceiling_m: float | None, source: str) -> tuple[Solid, ...]:
     """A QGC ``.plan``'s exclusion polygons and circles → prisms and cylinders from 0 up to ``ceiling_m``."""
     gf = doc.get("geoFence")
     if gf is None:

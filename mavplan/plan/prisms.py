@@ -65,7 +65,8 @@ def add_solids(scenario: Scenario, model: milp.Model, intersample: frozenset[tup
                ) -> tuple[milp.Model, list]:
     """``model`` with the avoidance rows of every solid's grown pieces, and the (k, solid, piece) inter-sample rows.
 
-    Returns (the extended model, per binary added: (its steps, the face normal (3,), the offset)).  Raises ``ValueError`` when a step can reach no
+    Returns (the extended model, per binary added: (its steps, the face normal (3,), the offset, its group)).
+    Raises ``ValueError`` when a step can reach no
     face of a piece it must avoid (then no plan exists within the bounds).
     """
     lay = model.layout
@@ -255,7 +256,8 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
         if remaining <= 0.05 * time_limit_s and warm is not None:
             return fallback("time is up")
         if remaining <= 0:
-            raise NoSolutionError(f"{scenario.name}: no feasible plan found within the time limit of {time_limit_s:g} s")
+            raise NoSolutionError(f"{scenario.name}: no feasible plan found within the time limit of "
+                                  f"{time_limit_s:g} s")
         try:
             model = milp.build(scenario, "mavplan", arrival_steps=steps, intersample=frozenset(box_cuts),
                                arc_cuts=frozenset(arc_cuts))
