@@ -66,8 +66,8 @@ def add_solids(scenario: Scenario, model: milp.Model, intersample: frozenset[tup
     """``model`` with the avoidance rows of every solid's grown pieces, and the (k, solid, piece) inter-sample rows.
 
     Returns (the extended model, per binary added: (its steps, the face normal (3,), the offset, its group)).
-    Raises ``ValueError`` when a step can reach no
-    face of a piece it must avoid (then no plan exists within the bounds).
+    Raises ``ValueError`` when a step can reach no face of a piece it must avoid (then no plan exists within the
+    bounds).
     """
     lay = model.layout
     n = scenario.planner.n_steps
