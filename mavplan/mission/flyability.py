@@ -51,7 +51,8 @@ class TurnDemand:
                 f"at up to {self.brake_m_s2:.1f} m/s², TECS at {self.tecs_brake_m_s2:.2f}): following the plan's "
                 f"curvature there needs {self.lateral_m_s2:.1f} m/s² where ROLL_LIMIT_DEG allows "
                 f"{self.bank_limit_m_s2:.1f}, so the aircraft flies wide of the plan there; a plan that keeps its "
-                f"speed through turns (a smaller a_max, or a limit on along-track acceleration) would be flown as planned")
+                f"speed through turns (a smaller a_max, or a limit on along-track acceleration) would be flown "
+                f"as planned")
 
 
 def turn_demand(traj: Trajectory, cruise_m_s: float, roll_limit_deg: float, clmb_max_m_s: float,

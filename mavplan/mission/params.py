@@ -117,7 +117,8 @@ def ardupilot_params(scenario: Scenario, sel: Selection, wp_radius_m: int, loite
 
 
 def _a_xy_max_m_s2(scenario: Scenario) -> float:
-    """The largest horizontal acceleration the plan may use: the per-axis a_max box's |a_xy|, within g·tan(bank_max)."""
+    """The largest horizontal acceleration the plan may use: the per-axis a_max box's |a_xy|, within
+    g·tan(bank_max)."""
     ax, ay = scenario.vehicle.a_max_m_s2[0], scenario.vehicle.a_max_m_s2[1]
     a_xy = math.hypot(ax, ay)
     turn = scenario.vehicle.turn_accel_max_m_s2
