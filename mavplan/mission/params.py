@@ -185,9 +185,9 @@ def _envelope_notes(p: dict[str, float], scenario: Scenario) -> tuple[str, ...]:
     ax, ay, az = v.a_max_m_s2
     env = lambda x, unit: "-" if x is None else f"{x:g} {unit}"  # noqa: E731
     rules = {
-        "AIRSPEED_MIN": "the slowest planned speed x sqrt(cos ROLL_LIMIT_DEG), 0.5 m/s steps: with STALL_PREVENTION "
-                        "ArduPlane caps the bank at acos((AIRSPEED_MIN/V)^2), so the limit bank stays allowed "
-                        f"(envelope airspeed_min {env(v.airspeed_min_m_s, 'm/s')})",
+        "AIRSPEED_MIN": f"the slowest the plan flies (envelope airspeed_min {env(v.airspeed_min_m_s, 'm/s')}) x "
+                        "sqrt(cos ROLL_LIMIT_DEG), 0.5 m/s steps: with STALL_PREVENTION ArduPlane caps the bank at "
+                        "acos((AIRSPEED_MIN/V)^2) (never below 25 deg), so the limit bank stays allowed",
         "STALL_PREVENTION": "the bank limit of AIRSPEED_MIN above holds, as the flight emulation assumes",
         "AIRSPEED_MAX": f"the envelope's airspeed_max {env(v.airspeed_max_m_s, 'm/s')} (at least AIRSPEED_CRUISE)",
         "AIRSPEED_CRUISE": "the mean planned speed, within AIRSPEED_MIN..AIRSPEED_MAX",
