@@ -110,12 +110,13 @@ def test_polygons_are_inner_and_the_sector_polygon_keeps_the_minimum_speed():
     lim = env.limits(s)
     rng = np.random.default_rng(0)
     v = rng.uniform(-25, 25, size=(4000, 2))
-    a = rng.uniform(-4, 4, size=(4000, 2))
-    ok_v = [k for k in range(4000) if not env.polygon_violations(lim, v[k:k + 1].repeat(2, 0), a[:1])
-            or k == 0]
-    ok_v = np.array([np.all(np.abs(v[k] @ env._directions(env.POLYGON_SIDES, True).T)
-                            <= lim.speed_max_xy_m_s * math.cos(math.pi / env.POLYGON_SIDES)) for k in range(4000)])
+    # a velocity the polygon rows accept (step 1 of a two-step profile; step 0 is the given start) is inside
+    ok_v = np.array([not env.polygon_violations(lim, np.vstack([[0.0, 0.0], v[k]]), np.zeros((1, 2)))
+                     for k in range(4000)])
+    assert ok_v.sum() > 1000 and not ok_v.all()
     assert np.all(np.hypot(v[ok_v, 0], v[ok_v, 1]) <= lim.speed_max_xy_m_s + 1e-9)  # inside the circle
+    near = np.hypot(v[:, 0], v[:, 1]) <= lim.speed_max_xy_m_s * math.cos(math.pi / env.POLYGON_SIDES)
+    assert ok_v[near].all()  # and it gives away at most 1 - cos(pi/P) of the limit
     fast = env.speed_shortfall(lim, np.vstack([[0.0, 0.0], v]))[1:] <= 0
     assert np.all(np.hypot(v[fast, 0], v[fast, 1]) >= lim.speed_min_xy_m_s)  # outside the minimum-speed circle
     assert lim.sector_radius_m_s / math.cos(math.pi / env.SECTORS) / lim.speed_min_xy_m_s - 1 < 0.02
