@@ -49,7 +49,7 @@ def _worker_cpu_s(client) -> float:
     return sum(client.run(cpu).values())
 
 
-def engine_figures(n_seeds: int) -> list[dict]:
+def engine_figures(n_seeds: int, reverse: bool = False) -> list[dict]:
     import logging
 
     from distributed import Client, LocalCluster
@@ -63,9 +63,13 @@ def engine_figures(n_seeds: int) -> list[dict]:
     tasks = tasks_for([inp], SweepSettings(n_seeds, Range(0.0, 8.0), Range(0.0, 360.0), LEVELS))
     n = len(tasks)
     print(f"{n} flights of paper-2 ({n_seeds} seeds x {', '.join(LEVELS)}; wind uniform 0-8 m/s from 0-360 deg)")
-    c0 = time.process_time()
-    serial, t0 = _timed("plain loop, this process", lambda: fly_many(tasks, scheduler="serial"))
-    cpu0 = time.process_time() - c0
+    def plain() -> tuple[list, float, float]:
+        c0 = time.process_time()
+        out, wall = _timed("plain loop, this process", lambda: fly_many(tasks, scheduler="serial"))
+        return out, wall, time.process_time() - c0
+
+    if not reverse:
+        serial, t0, cpu0 = plain()
     runs = {}
     for w in (1, 2):
         t_up = time.perf_counter()
@@ -77,6 +81,8 @@ def engine_figures(n_seeds: int) -> list[dict]:
                                lambda: fly_many(tasks, scheduler=cluster.scheduler_address))
             cpu = _worker_cpu_s(client) - before + (time.process_time() - c_main)
         runs[w] = (out, wall, cpu, t_up)
+    if reverse:  # the plain loop last: is a difference Dask's, or the order's (the load on shared cores drifts)?
+        serial, t0, cpu0 = plain()
     (one, t1, cpu1, up1), (two, t2, cpu2, up2) = runs[1], runs[2]
     rows = [[res.row_of(t.label, t.weather, r) for t, r in zip(tasks, out)] for out in (serial, one, two)]
     same = rows[0] == rows[1] == rows[2]
@@ -126,7 +132,10 @@ def cli_figures(out: Path, n_seeds: int) -> list[dict]:
     t_whole = time.perf_counter() - t0
     print(f"  mavplan sweep uninterrupted: {t_whole:.1f} s (plan, cluster, flights, pictures)")
     t0 = time.perf_counter()
-    proc = subprocess.Popen(_sweep_cmd(cut, n_seeds, "--force", "--no-plots"))
+    # SIGINT's default disposition in the child, as from a terminal: a shell's background job (`cmd &`) starts with
+    # SIGINT ignored, and a Python started so never turns it into KeyboardInterrupt
+    proc = subprocess.Popen(_sweep_cmd(cut, n_seeds, "--force", "--no-plots"),
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     while proc.poll() is None and _lines(cut / "flights.csv") < 0.4 * n:
         time.sleep(0.2)
     at_signal, running = _lines(cut / "flights.csv"), proc.poll() is None
@@ -155,17 +164,20 @@ def main() -> int:
     ap.add_argument("--flights", type=int, default=1000, help="about this many flights (default 1000)")
     ap.add_argument("--out", default="/tmp/sweep-bench", help="folder for the sweeps and timings.csv")
     ap.add_argument("--skip-cli", action="store_true", help="only the engine figures")
+    ap.add_argument("--reverse", action="store_true", help="fly the plain loop after the Dask runs, not before")
+    ap.add_argument("--only-cli", action="store_true", help="only the mavplan sweep runs (uninterrupted, resumed)")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     n_seeds = max(1, math.ceil(args.flights / len(LEVELS)))
     print(f"{os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f} at the start")
-    rows = engine_figures(n_seeds)
+    rows = [] if args.only_cli else engine_figures(n_seeds, args.reverse)
     if not args.skip_cli:
         rows += cli_figures(out, n_seeds)
     print(f"load average {os.getloadavg()[0]:.1f} at the end")
     with open(out / "timings.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w = csv.DictWriter(fh, fieldnames=["run", "workers", "flights", "wall_s", "cpu_s", "startup_s",
+                                           "flights_per_s_per_worker", "note"])
         w.writeheader()
         w.writerows(rows)
     print(f"timings: {out / 'timings.csv'}")
