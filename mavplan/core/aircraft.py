@@ -15,6 +15,13 @@ autopilot has authority left to hold the plan in wind and turbulence:
   Measured by ``mavplan.flight.jsbsim_model.measure_envelope`` (``python bench/aircraft_envelope.py``).
 - ``bank_max_deg`` 30.0: a 30° bank is |a_xy| ≤ g·tan 30° = 5.66 m/s² at 1.15 g load; ArduPlane's default
   ROLL_LIMIT_DEG is 45°.
+- ``accel_max_m_s2`` 0.8 and ``decel_max_m_s2`` 0.4 (along the track: the rate of change of the horizontal speed).
+  Not the airframe's limit but the autopilot's: ArduPlane's TECS moves its airspeed demand by at most half its
+  energy-rate limits (``AP_TECS::_update_speed_demand``), 0.5·g·TECS_CLMB_MAX / V up and 0.5·g·TECS_SINK_MIN / V
+  down.  With the .parm's TECS_CLMB_MAX = climb_rate_max 4.0 m/s and ArduPlane's default TECS_SINK_MIN 2.0 m/s,
+  at the envelope's fastest 22 m/s that is 0.89 and 0.45 m/s² (more at lower speeds: 1.63 and 0.82 at 12 m/s);
+  rounded down to 0.8 and 0.4.  The airframe can do more: at 22 m/s idle decelerates level flight at
+  g·3.86/22 = 1.7 m/s² (the idle sink above) and full throttle has ~4.5 m/s² of excess thrust, so TECS binds.
 """
 
 from __future__ import annotations
@@ -35,6 +42,8 @@ class AircraftEnvelope:
     climb_rate_max_m_s: float
     sink_rate_max_m_s: float
     bank_max_deg: float
+    accel_max_m_s2: float | None = None
+    decel_max_m_s2: float | None = None
 
     @property
     def turn_accel_max_m_s2(self) -> float:
@@ -43,7 +52,8 @@ class AircraftEnvelope:
 
 AIRCRAFT: dict[str, AircraftEnvelope] = {
     "mpuav": AircraftEnvelope(airspeed_min_m_s=12.0, airspeed_max_m_s=22.0, climb_rate_max_m_s=4.0,
-                              sink_rate_max_m_s=3.5, bank_max_deg=30.0),
+                              sink_rate_max_m_s=3.5, bank_max_deg=30.0, accel_max_m_s2=0.8,
+                              decel_max_m_s2=0.4),
 }
 """Bundled aircraft by name (``[vehicle] aircraft = "mpuav"``)."""
 

@@ -64,12 +64,15 @@ class Vehicle:
     climb_rate_max_m_s: float | None = None
     sink_rate_max_m_s: float | None = None
     bank_max_deg: float | None = None
+    accel_max_m_s2: float | None = None
+    decel_max_m_s2: float | None = None
     aircraft: str | None = None
 
     @property
     def has_envelope(self) -> bool:
         return any(v is not None for v in (self.airspeed_min_m_s, self.airspeed_max_m_s, self.climb_rate_max_m_s,
-                                           self.sink_rate_max_m_s, self.bank_max_deg))
+                                           self.sink_rate_max_m_s, self.bank_max_deg, self.accel_max_m_s2,
+                                           self.decel_max_m_s2))
 
     @property
     def turn_accel_max_m_s2(self) -> float | None:
@@ -170,7 +173,8 @@ class Scenario:
 
 # ---------------------------------------------------------------------------------------------- loading
 
-_ENVELOPE_KEYS = ("airspeed_min_m_s", "airspeed_max_m_s", "climb_rate_max_m_s", "sink_rate_max_m_s", "bank_max_deg")
+_ENVELOPE_KEYS = ("airspeed_min_m_s", "airspeed_max_m_s", "climb_rate_max_m_s", "sink_rate_max_m_s", "bank_max_deg",
+                  "accel_max_m_s2", "decel_max_m_s2")
 _TOP = {"name", "origin", "vehicle", "start", "goal", "planner", "obstacles"}
 _SECTIONS: dict[str, tuple[set[str], set[str]]] = {  # section: (required keys, optional keys)
     "origin": ({"lat_deg", "lon_deg", "alt_amsl_m"}, set()),
@@ -361,7 +365,7 @@ def _vehicle(ck: _Checker, v: dict[str, Any]) -> Vehicle:
     if name is not None:
         if not isinstance(name, str) or name not in AIRCRAFT:
             raise ck.fail("vehicle.aircraft", f"unknown aircraft {name!r}; bundled: {', '.join(sorted(AIRCRAFT))}")
-        env = {k: getattr(AIRCRAFT[name], k) for k in _ENVELOPE_KEYS}
+        env = {k: val for k in _ENVELOPE_KEYS if (val := getattr(AIRCRAFT[name], k)) is not None}
     for k in _ENVELOPE_KEYS:
         if k in v:
             env[k] = ck.number(v[k], f"vehicle.{k}", positive=k != "airspeed_min_m_s", nonneg=True)
@@ -370,6 +374,9 @@ def _vehicle(ck: _Checker, v: dict[str, Any]) -> Vehicle:
         raise ck.fail("vehicle.airspeed_min_m_s", f"{lo} m/s must be below airspeed_max_m_s {hi} m/s")
     if "bank_max_deg" in env and not env["bank_max_deg"] < 89.0:
         raise ck.fail("vehicle.bank_max_deg", f"must be below 89 degrees, got {env['bank_max_deg']}")
+    for k in ("accel_max_m_s2", "decel_max_m_s2"):
+        if k in env and not lo:  # the along-track direction is the heading, defined only at a speed > 0
+            raise ck.fail(f"vehicle.{k}", "an along-track limit needs vehicle.airspeed_min_m_s (> 0)")
     return Vehicle(ck.number(v["v_max_m_s"], "vehicle.v_max_m_s", positive=True),
                    ck.vec3(v["a_max_m_s2"], "vehicle.a_max_m_s2", positive=True), aircraft=name, **env)
 

@@ -27,7 +27,7 @@ from mavplan.core.scenario import Scenario, check_start_envelope
 from mavplan.core.trajectory import Status, Trajectory, integrate as integrate_from
 from mavplan.errors import InfeasibleError, MavplanError, NoSolutionError, UnsafePlanError
 from mavplan.plan import model as milp
-from mavplan.plan import search as branch
+from mavplan.plan import corridor
 from mavplan.plan import verify
 from mavplan.plan.bounds import StepBounds, forward_bounds, initial_state
 
@@ -341,7 +341,7 @@ def _solve_search(scenario: Scenario, steps: tuple[int, ...], lazy: tuple[frozen
                   progress: Progress, info: dict, t0: float, time_limit_s: float) -> Trajectory:
     n = scenario.planner.n_steps
     started = time.monotonic()
-    res = branch.search(scenario, steps, remaining, rel_gap=MIP_REL_GAP, segments=lazy[0], arc_cuts=lazy[1],
+    res = corridor.search(scenario, steps, remaining, rel_gap=MIP_REL_GAP, segments=lazy[0], arc_cuts=lazy[1],
                         progress=progress, give_up_without_plan_s=FALLBACK_FRACTION * time_limit_s)
     info.update(n_cols=3 * (4 * n + 2), n_binaries=0, n_rows=3 * 2 * n, nodes=res.nodes,
                 method="branch-and-bound on per-axis LPs")

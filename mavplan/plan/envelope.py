@@ -19,6 +19,17 @@ The search (``mavplan.plan.search``) branches on the sector of a step as it bran
 sector fixed at step k, or the known heading of step 0, implies for step k ± m that the heading is within
 α_m = π/M + m·δ of the sector's centre, so u_j·v ≥ V_min·cos α_m — valid rows for every plan of the model that
 make a sector bind its neighbours (``sector_rows``; written while cos α_m ≥ 0.5).
+
+- **Along-track acceleration** d|v_xy|/dt within [−D, A] (``decel_max_m_s2``, ``accel_max_m_s2``; they need a
+  minimum speed).  Over step k the velocity v_k + t·a_k turns towards a_k, so its along-track acceleration
+  v·a_k/|v| is monotonic in t: its extremes are at the two ends, headed as v_k and v_{k+1}.  The model keeps it
+  for both: a_k within the along rows of step k's sector and of step k+1's (step 0's own heading is known).
+  Within a sector of half-width θ = π/M about u (n the normal), a unit t at φ ≤ θ off u has t·a = u·a·cos φ +
+  n·a·sin φ in [min(u·a, u·a·cos θ) − |n·a|·sin θ, max(u·a, u·a·cos θ) + |n·a|·sin θ]; four rows
+  w·a ∈ [−D, A], w ∈ {u ± sin θ·n, cos θ·u ± sin θ·n} (``along_rows``) keep that interval inside [−D, A], so the
+  plan never exceeds either limit.  Error: the interval is wider than the true one by at most
+  |n·a|·sin θ + |u·a|·(1 − cos θ): in a turn at lateral acceleration a_n the along-track budget shrinks by up to
+  a_n·sin(π/24) = 0.13·a_n (0.37 m/s² at 2.83 m/s²), the price of knowing the heading only to its sector.
 """
 
 from __future__ import annotations
@@ -50,6 +61,13 @@ class Limits:
     speed_min_xy_m_s: float | None  # V_min as the scenario states it
     sector_radius_m_s: float  # r = V_min / cos(δ/2)
     heading_step_rad: float  # δ
+    along_accel_max_m_s2: float | None = None  # A, the largest speed-up along the track
+    along_decel_max_m_s2: float | None = None  # D, the largest slow-down along the track
+
+    @property
+    def along(self) -> bool:
+        """True with an along-track acceleration limit (rows of the heading sectors)."""
+        return self.along_accel_max_m_s2 is not None or self.along_decel_max_m_s2 is not None
 
     @property
     def coupled(self) -> bool:
@@ -84,7 +102,8 @@ def limits(scenario: Scenario) -> Limits:
     if vmin is not None:
         delta = 2.0 * math.asin(min(1.0, scenario.planner.dt_s * a_xy / (2.0 * vmin)))
         radius = vmin / math.cos(delta / 2.0)
-    return Limits(vlo, vhi, acc, vh, ah, vmin, radius, delta)
+    up, down = (veh.accel_max_m_s2, veh.decel_max_m_s2) if vmin is not None else (None, None)
+    return Limits(vlo, vhi, acc, vh, ah, vmin, radius, delta, up, down)
 
 
 def _directions(count: int, half: bool) -> np.ndarray:
@@ -161,7 +180,7 @@ NEIGHBOUR_COS_MIN = 0.5
 
 
 def heading_rows(lim: Limits, layout, rows: Rows, k: int, theta: float, half_rad: float, n_steps: int,  # noqa: ANN001
-                 speed_m_s: float) -> None:
+                 speed_m_s: float, neighbours: bool = True) -> None:
     """Rows for the steps around k implied by "step k heads within ``half_rad`` of ``theta`` at ≥ ``speed_m_s``":
     at step k itself u·v ≥ ``speed_m_s`` inside the cone of half-width ``half_rad`` (when ``speed_m_s`` is
     finite); step k ± m heads within α = half + m·δ, so u·v ≥ V_min·cos α (while cos α ≥ ``NEIGHBOUR_COS_MIN``).
@@ -173,7 +192,7 @@ def heading_rows(lim: Limits, layout, rows: Rows, k: int, theta: float, half_rad
         a, b = theta - half_rad, theta + half_rad  # heading within [a, b]
         rows.add([cx, cy], [-math.sin(a), math.cos(a)], 0.0, math.inf)
         rows.add([cx, cy], [math.sin(b), -math.cos(b)], 0.0, math.inf)
-    for m in range(1, n_steps + 1):
+    for m in range(1, n_steps + 1 if neighbours else 1):
         c = math.cos(half_rad + m * lim.heading_step_rad)
         if half_rad + m * lim.heading_step_rad >= 0.5 * math.pi or c < NEIGHBOUR_COS_MIN:
             break
@@ -182,16 +201,95 @@ def heading_rows(lim: Limits, layout, rows: Rows, k: int, theta: float, half_rad
                 rows.add([layout.vel(kk, 0), layout.vel(kk, 1)], [u[0], u[1]], lim.speed_min_xy_m_s * c, math.inf)
 
 
-def sector_rows(lim: Limits, layout, rows: Rows, k: int, j: int, n_steps: int) -> None:  # noqa: ANN001
-    """The rows of "step k in sector j": u_j·v_k ≥ r in the sector's cone, and what it implies for its neighbours."""
-    heading_rows(lim, layout, rows, k, 2.0 * math.pi * j / SECTORS, math.pi / SECTORS, n_steps,
-                 lim.sector_radius_m_s)
+def sector_rows(lim: Limits, layout, rows: Rows, k: int, j: int, n_steps: int,  # noqa: ANN001
+                neighbours: bool = True) -> None:
+    """The rows of "step k in sector j": u_j·v_k ≥ r in the sector's cone, its along-track rows, and (when
+    ``neighbours``) what it implies for its neighbours."""
+    theta = 2.0 * math.pi * j / SECTORS
+    heading_rows(lim, layout, rows, k, theta, math.pi / SECTORS, n_steps, lim.sector_radius_m_s, neighbours)
+    if lim.along:
+        for kk in (k - 1, k):  # the acceleration arriving at step k and the one leaving it
+            if 0 <= kk < n_steps:
+                along_rows(lim, layout, rows, kk, theta, math.pi / SECTORS)
 
 
 def start_rows(lim: Limits, layout, rows: Rows, v0_xy: np.ndarray, n_steps: int) -> None:  # noqa: ANN001
     """Rows implied by the known heading of step 0 (valid when its speed is at least V_min)."""
-    heading_rows(lim, layout, rows, 0, math.atan2(float(v0_xy[1]), float(v0_xy[0])), 0.0, n_steps,
-                 -math.inf)
+    theta = math.atan2(float(v0_xy[1]), float(v0_xy[0]))
+    heading_rows(lim, layout, rows, 0, theta, 0.0, n_steps, -math.inf)
+    if lim.along and n_steps > 0:
+        along_rows(lim, layout, rows, 0, theta, 0.0)
+
+
+def along_directions(theta: float, half_rad: float) -> np.ndarray:
+    """The directions w (4, 2) of the along-track rows of a heading within ``half_rad`` of ``theta`` (one (1, 2),
+    the heading itself, when ``half_rad`` is 0)."""
+    u = np.array([math.cos(theta), math.sin(theta)])
+    if half_rad == 0.0:
+        return u[None, :]
+    nrm = np.array([-u[1], u[0]])
+    c, s = math.cos(half_rad), math.sin(half_rad)
+    return np.stack([u + s * nrm, u - s * nrm, c * u + s * nrm, c * u - s * nrm])
+
+
+def along_range(lim: Limits) -> tuple[float, float]:
+    """[−D, A] (−inf / inf where a limit is absent)."""
+    a, d = lim.along_accel_max_m_s2, lim.along_decel_max_m_s2
+    return (-math.inf if d is None else -d), (math.inf if a is None else a)
+
+
+def along_rows(lim: Limits, layout, rows: Rows, k: int, theta: float, half_rad: float) -> None:  # noqa: ANN001
+    """The along-track limit of step k's acceleration for a heading within ``half_rad`` of ``theta``."""
+    lo, hi = along_range(lim)
+    for wx, wy in along_directions(theta, half_rad):
+        rows.add([layout.acc_pos(k, 0), layout.acc_neg(k, 0), layout.acc_pos(k, 1), layout.acc_neg(k, 1)],
+                 [float(wx), -float(wx), float(wy), -float(wy)], lo, hi)
+
+
+def sector_shortfall(lim: Limits, vel_xy: np.ndarray, acc_xy: np.ndarray) -> np.ndarray:
+    """How far (N+1,) each step of velocities (N+1, 2) and accelerations (N, 2) is from the sector model
+    (> 0: no sector holds it): for step k ≥ 1 the least, over the sectors whose cone holds v_k, of the shortfall
+    of u_j·v_k below r and (with an along-track limit) of a_{k−1} and a_k in the sector's along rows; step 0:
+    a_0 along its known heading."""
+    out = speed_shortfall(lim, vel_xy)
+    if not lim.along:
+        return out
+    lo, hi = along_range(lim)
+    n = acc_xy.shape[0]
+    step = 2.0 * math.pi / SECTORS
+    half = step / 2.0
+    heading = np.arctan2(vel_xy[:, 1], vel_xy[:, 0])
+    u = _directions(SECTORS, half=False)
+    worst = np.full(n + 1, math.inf)
+    for j in range(SECTORS):
+        inside = np.abs((heading - j * step + math.pi) % (2.0 * math.pi) - math.pi) <= half + 1e-6  # closed cone
+        wa = acc_xy @ along_directions(j * step, half).T  # (N, 4)
+        over_a = np.max(np.maximum(wa - hi, lo - wa), axis=1)  # (N,)
+        over = lim.sector_radius_m_s - vel_xy @ u[j]
+        over[1:] = np.maximum(over[1:], over_a)  # a_{k-1} arrives at step k
+        over[:-1] = np.maximum(over[:-1], np.concatenate([[-math.inf], over_a[1:]]))  # a_k leaves it (k ≥ 1)
+        worst = np.where(inside, np.minimum(worst, over), worst)
+    if n:
+        wa0 = along_directions(float(heading[0]), 0.0) @ acc_xy[0]
+        worst[0] = float(np.max(np.maximum(wa0 - hi, lo - wa0)))
+    else:
+        worst[0] = 0.0
+    return np.maximum(worst, out)
+
+
+def sector_counts(lim: Limits, v0_xy: np.ndarray, fixed: tuple[tuple[int, int], ...], ks: np.ndarray) -> np.ndarray:
+    """``len(sector_candidates(lim, v0_xy, fixed, k))`` for each step of ``ks`` (S,), vectorised."""
+    step = 2.0 * math.pi / SECTORS
+    th0 = math.atan2(float(v0_xy[1]), float(v0_xy[0]))
+    j = np.arange(SECTORS)
+    d0 = np.abs((j * step - th0 + math.pi) % (2 * math.pi) - math.pi)  # (M,)
+    ks = np.asarray(ks, float)[:, None]
+    ok = d0[None, :] <= math.pi / SECTORS + ks * lim.heading_step_rad + 1e-9  # (S, M)
+    for kk, jj in fixed:
+        d = np.abs(j - jj) % SECTORS
+        dist = np.minimum(d, SECTORS - d) * step
+        ok &= dist[None, :] <= 2 * math.pi / SECTORS + np.abs(ks - kk) * lim.heading_step_rad + 1e-9
+    return ok.sum(axis=1)
 
 
 def sector_candidates(lim: Limits, v0_xy: np.ndarray, fixed: tuple[tuple[int, int], ...], k: int) -> list[int]:

@@ -172,6 +172,39 @@ def _segment_faces(scenario: Scenario, b: int, k: int, lo: np.ndarray, hi: np.nd
     return faces
 
 
+def _along_sector_rows(lim: env.Limits, layout: Layout, rows: Rows, sectors: list[tuple[int, int, int]], n: int,
+                       vb: float, v0_xy: np.ndarray) -> None:
+    """The along-track limit in the MILP: step 0's rows (its heading is known), and for σ_kj = 1 the velocity
+    of step k in sector j's cone and the accelerations arriving at and leaving step k within sector j's along
+    rows (big-M rows otherwise)."""
+    env.along_rows(lim, layout, rows, 0, math.atan2(float(v0_xy[1]), float(v0_xy[0])), 0.0)
+    lo, hi = env.along_range(lim)
+    half = math.pi / env.SECTORS
+    a_xy = float(np.hypot(lim.acc_max_m_s2[0], lim.acc_max_m_s2[1]))
+    for k, j, col in sectors:
+        theta = 2.0 * math.pi * j / env.SECTORS
+        vx, vy = layout.vel(k, 0), layout.vel(k, 1)
+        for edge, sg in ((theta - half, 1.0), (theta + half, -1.0)):  # heading within [θ − half, θ + half]
+            wx, wy = -sg * math.sin(edge), sg * math.cos(edge)
+            rows.add([vx, vy, col], [wx, wy, -2.0 * vb], -2.0 * vb, np.inf)
+        for kk in (k - 1, k):  # the acceleration arriving at step k and the one leaving it
+            if 0 <= kk < n:
+                _along_big_m(layout, rows, kk, col, env.along_directions(theta, half), lo, hi, a_xy)
+
+
+def _along_big_m(layout: Layout, rows: Rows, k: int, col: int, dirs: np.ndarray, lo: float, hi: float,
+                 a_xy: float) -> None:
+    """w·a_k within [lo, hi] for each direction w of ``dirs`` (W, 2) when binary ``col`` is 1."""
+    cols = [layout.acc_pos(k, 0), layout.acc_neg(k, 0), layout.acc_pos(k, 1), layout.acc_neg(k, 1)]
+    for wx, wy in dirs:
+        big = math.hypot(wx, wy) * a_xy + max(-lo if math.isfinite(lo) else 0.0, hi if math.isfinite(hi) else 0.0)
+        vals = [float(wx), -float(wx), float(wy), -float(wy)]
+        if math.isfinite(hi):  # w·a ≤ A + M(1 − σ)
+            rows.add(cols + [col], vals + [big], -np.inf, hi + big)
+        if math.isfinite(lo):  # w·a ≥ −D − M(1 − σ)
+            rows.add(cols + [col], vals + [-big], lo - big, np.inf)
+
+
 def build(scenario: Scenario, formulation: str = "mavplan", *, bounds: StepBounds | None = None,
           arrival_steps: tuple[int, ...] | None = None,
           intersample: frozenset[tuple[int, int]] = frozenset(),
@@ -297,6 +330,9 @@ def build(scenario: Scenario, formulation: str = "mavplan", *, bounds: StepBound
             per_step.setdefault(k, []).append(col)
         for k, cols in per_step.items():
             rows.add(cols, [1.0] * len(cols), 1.0, np.inf)
+        if lim.along:
+            _along_sector_rows(lim, layout, rows, sectors, n, vb, v0[:2])
+
 
     A = sparse.csr_matrix((rows.v, (rows.r, rows.c)), shape=(len(rows.lo), ncol))
     return Model(layout, cost, col_lo, col_hi, integ, A, np.asarray(rows.lo, float), np.asarray(rows.hi, float),

@@ -25,11 +25,12 @@ class NodeLP:
     """The LP of ``axes`` (e.g. (2,) or (0, 1)); ``relax`` returns its least Σ|a| within bounds and sectors."""
 
     def __init__(self, scenario: Scenario, axes: tuple[int, ...], bounds: StepBounds,
-                 arc_cuts: frozenset[tuple[int, float, int]] = frozenset()) -> None:
+                 arc_cuts: frozenset[tuple[int, float, int]] = frozenset(), neighbours: bool = True) -> None:
         pl = scenario.planner
         n = pl.n_steps
         self.n = n
         self.axes = tuple(axes)
+        self.neighbours = neighbours  # False: a sector's rows without those it implies for the other steps
         self.lay = AxesLayout(n, self.axes)
         self.lim = env.limits(scenario)
         self.xy = self.axes == (0, 1) and self.lim.coupled
@@ -88,7 +89,7 @@ class NodeLP:
         rows = Rows()
         for k, j in sectors[keep:]:
             before = len(rows)
-            env.sector_rows(self.lim, self.lay, rows, k, j, self.n)
+            env.sector_rows(self.lim, self.lay, rows, k, j, self.n, self.neighbours)
             self._sector_n_rows[(k, j)] = len(rows) - before
         self._add(rows)
         self._node_sectors = sectors

@@ -44,6 +44,11 @@ DIVE_DEPTH = 400
 """... at most this deep."""
 REDIVE_EVERY = 200
 """With a plan, the search still dives every this many nodes, for a better plan (more pruning)."""
+ROUND_SHARE = 0.3
+"""With an along-track limit, a node that branches on a sector first tries the sector rounding heuristic while it
+has used at most this share of the time so far ..."""
+ROUND_BATCH = 4
+"""... fixing this many more steps in their sectors per x/y LP."""
 MAX_OPEN_BYTES = 1.5e9
 """The search stops (unproved, keeping its best plan) before its open nodes would hold more memory than this."""
 
@@ -98,9 +103,10 @@ def _root_bound(p0: np.ndarray, v0: np.ndarray, goal: np.ndarray, K: int, dt: fl
 
 def _violation(scenario: Scenario, boxes_lohi: list[tuple[np.ndarray, np.ndarray]], pos: np.ndarray,
                segments: frozenset[tuple[int, int]], lim: env.Limits,
-               vel: np.ndarray, sectors: tuple = ()) -> tuple[str, int, int] | None:
-    """The worst offence of positions and velocities (N+1, 3): ("step", k, b) inside an inflated box,
-    ("seg", k, b) a segment not beyond one common face, ("speed", k, −1) too slow."""
+               vel: np.ndarray, acc: np.ndarray, sectors: tuple = ()) -> tuple[str, int, int] | None:
+    """The worst offence of positions and velocities (N+1, 3), accelerations (N, 3): ("step", k, b) inside an
+    inflated box, ("seg", k, b) a segment not beyond one common face, ("speed", k, −1) in no heading sector of
+    the model (too slow, or beyond the along-track limit of the sector it heads in)."""
     best = None
     best_depth = 0.0
     for b, (lo, hi) in enumerate(boxes_lohi):
@@ -125,11 +131,11 @@ def _violation(scenario: Scenario, boxes_lohi: list[tuple[np.ndarray, np.ndarray
         if not ok:
             return ("seg", k, b)
     if lim.speed_min_xy_m_s is not None:
-        short = env.speed_shortfall(lim, vel[:, :2])
+        short = env.sector_shortfall(lim, vel[:, :2], acc[:, :2])
         slow = np.nonzero(short > 1e-6)[0]
         if slow.size:  # the slow step with the fewest sectors left (the cheapest branching), then the slowest
-            k = min((int(k) for k in slow),
-                    key=lambda k: (len(env.sector_candidates(lim, vel[0, :2], sectors, k)), -short[k]))
+            counts = env.sector_counts(lim, vel[0, :2], sectors, slow)
+            k = int(slow[np.lexsort((-short[slow], counts))[0]])
             return ("speed", k, -1)
     return None
 
@@ -138,7 +144,8 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
            segments: frozenset[tuple[int, int]] = frozenset(),
            arc_cuts: frozenset[tuple[int, float, int]] = frozenset(), progress=None,  # noqa: ANN001
            max_nodes: int = 2_000_000, give_up_without_plan_s: float = math.inf) -> SearchResult:
-    """Best-first search of the planning problem over arrival steps ``steps``; see the module docstring."""
+    """Best-first search of the planning problem over arrival steps ``steps``; see the module docstring.
+    (With an along-track limit ``mavplan.plan.corridor.search`` tries corridor LPs first.)"""
     t0 = time.monotonic()
     deadline = t0 + time_limit_s
     base = forward_bounds(scenario).intersect(box_bounds(scenario))
@@ -146,6 +153,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
     lim = env.limits(scenario)
     lps = [NodeLP(scenario, (i,), base, arc_cuts) for i in range(3)]
     xy_lp = NodeLP(scenario, (0, 1), base, arc_cuts) if lim.coupled else None
+    round_lp = NodeLP(scenario, (0, 1), base, arc_cuts, neighbours=False) if lim.along else None
     boxes = scenario.inflated_obstacles
     boxes_lohi = [(np.asarray(bx.min_m, float), np.asarray(bx.max_m, float)) for bx in boxes]
     n = scenario.planner.n_steps
@@ -169,7 +177,8 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         _, vel, acc = unpack(xs, None)
         if env.polygon_violations(lim, vel[:, :2], acc[:, :2]):
             return False
-        return lim.speed_min_xy_m_s is None or float(np.max(env.speed_shortfall(lim, vel[:, :2]))) <= 1e-6
+        return (lim.speed_min_xy_m_s is None
+                or float(np.max(env.sector_shortfall(lim, vel[:, :2], acc[:, :2]))) <= 1e-6)
 
     def evaluate(K: int, lo: np.ndarray, hi: np.ndarray, sectors: tuple, parent: _Node | None,
                  redo: tuple[int, ...], new_sector: bool = False) -> _Node | None:
@@ -228,22 +237,55 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
             return None
         return evaluate(K, lo, hi, (), None, (0, 1, 2))
 
+    def offer(acc: np.ndarray, K: int) -> None:
+        """A plan of the model (accelerations (N, 3), arrival step K): the incumbent when it is cheaper."""
+        nonlocal ub, best_acc, best_K, first
+        cost = float(np.sum(np.abs(acc)))
+        if cost < ub:
+            ub, best_acc, best_K = cost, acc, K
+            if first is None:
+                first = time.monotonic() - t0
+            if progress is not None:
+                progress.say(f"new incumbent {ub:.4f} (arrival step {best_K})", force=True)
+
+    def round_sectors(node: _Node, vel: np.ndarray, acc: np.ndarray) -> None:
+        """Primal heuristic (it only offers plans, it prunes nothing): the x/y LP of the node, solved again and
+        again with the first ``ROUND_BATCH`` steps outside the model kept in the sector they head in; a solution
+        that keeps every box and segment is a plan of the model."""
+        fixed = dict(node.sectors)
+        v, a = vel, acc
+        for _ in range(n):
+            short = env.sector_shortfall(lim, v[:, :2], a[:, :2])
+            bad = [int(k) for k in np.nonzero(short > 1e-6)[0] if k >= 1 and k not in fixed]
+            if not bad or time.monotonic() > deadline:
+                return
+            for k in bad[:ROUND_BATCH]:
+                fixed[k] = env.sector_of(v[k, :2])
+            r = round_lp.relax(node.lo[:, :2], node.hi[:, :2], tuple(sorted(fixed.items())))
+            if r is None or r[1] is None or r[0] + node.costs[2] >= ub:
+                return
+            parts = [round_lp.lay.unpack(r[1], i) for i in (0, 1)] + [lps[2].lay.unpack(node.xs[2], 2)]
+            pos, v, a = (np.stack([p[j] for p in parts], axis=1) for j in range(3))
+            bad_now = _violation(scenario, boxes_lohi, pos, segments, lim, v, a)
+            if bad_now is None:
+                offer(a, node.K)
+                return
+            if bad_now[0] != "speed":
+                return
+
     def expand(node: _Node) -> list[_Node] | None:
         """The children of ``node``, or None when its relaxation is a plan (then the incumbent is updated)."""
-        nonlocal ub, best_acc, best_K, first
         pos, vel, acc = unpack(node.xs, node.xy)
-        bad = _violation(scenario, boxes_lohi, pos, segments, lim, vel, node.sectors)
+        bad = _violation(scenario, boxes_lohi, pos, segments, lim, vel, acc, node.sectors)
         if bad is None:
-            cost = float(np.sum(np.abs(acc)))
-            if cost < ub:
-                ub, best_acc, best_K = cost, acc, node.K
-                if first is None:
-                    first = time.monotonic() - t0
-                if progress is not None:
-                    progress.say(f"new incumbent {ub:.4f} (arrival step {best_K})", force=True)
+            offer(acc, node.K)
             return None
         kind, k, b = bad
         children = []
+        if kind == "speed" and round_lp is not None and round_s[0] <= ROUND_SHARE * (time.monotonic() - t0):
+            t_round = time.monotonic()
+            round_sectors(node, vel, acc)
+            round_s[0] += time.monotonic() - t_round
         if kind == "speed":
             for j in env.sector_candidates(lim, v0[:2], node.sectors, k):
                 child = evaluate(node.K, node.lo, node.hi, node.sectors + ((k, j),), node, (), new_sector=True)
@@ -274,6 +316,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         return node.lb >= ub - rel_gap * max(abs(ub), 1e-9)
 
     nodes = 0
+    round_s = [0.0]  # time spent in round_sectors
     node_bytes = 8 * (2 * 3 * (n + 1) + 5 * (4 * n + 2))  # bounds, solutions (per axis and x/y)
     since_dive = DIVE_EVERY
     stopped = False

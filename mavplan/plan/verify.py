@@ -8,7 +8,7 @@ Checked, with small numerical tolerances (HiGHS's feasibility tolerance is 1e-6 
 - the dynamics (eq. 14) reproduce ``pos_m`` and ``vel_m_s`` from the start state and ``acc_m_s2``;
 - |v_i| ≤ V_max, |a_i| ≤ a_max_i per axis; floor and ceiling at the steps and along the arcs;
 - with an envelope, every step's velocity inside it (|v_xy| within the airspeeds, v_z within climb/sink) and
-  every |a_xy| ≤ g·tan(bank);
+  every |a_xy| ≤ g·tan(bank), and the along-track acceleration d|v_xy|/dt within [−decel, accel];
 - step ``arrival_step`` is on the goal.
 
 ``verify`` returns a ``Report`` listing the problems (empty: safe); ``check`` raises ``UnsafePlanError``.
@@ -82,7 +82,27 @@ def envelope_problems(scenario: Scenario, vel: np.ndarray, acc: np.ndarray) -> l
         if ah[k] > amax * (1 + LIMIT_TOL) + 1e-9:
             out.append(f"step {k}: horizontal acceleration {ah[k]:.4f} m/s² exceeds g·tan(bank_max_deg "
                        f"{veh.bank_max_deg:g}) = {amax:.4f}")
+    if acc.shape[0] and (veh.accel_max_m_s2 is not None or veh.decel_max_m_s2 is not None):
+        along = along_track_m_s2(vel, acc)
+        for name, sign, lim in (("accel_max_m_s2", 1.0, veh.accel_max_m_s2), ("decel_max_m_s2", -1.0,
+                                                                             veh.decel_max_m_s2)):
+            if lim is None:
+                continue
+            k = int(np.argmax(sign * along)) // 2
+            worst = float(np.max(sign * along))
+            if worst > lim * (1 + LIMIT_TOL) + 1e-6:
+                out.append(f"step {k}: along-track acceleration {sign * worst:.4f} m/s² beyond vehicle.{name} {lim:g}")
     return out
+
+
+def along_track_m_s2(vel: np.ndarray, acc: np.ndarray) -> np.ndarray:
+    """d|v_xy|/dt (N, 2) at the start and the end of each step, velocities (N+1, 3), accelerations (N, 3).
+    Within a step v turns towards a, so the along-track acceleration v·a/|v| is monotonic: these are its extremes."""
+    a = acc[:, :2]
+    out = []
+    for v in (vel[:-1, :2], vel[1:, :2]):
+        out.append(np.einsum("ij,ij->i", v, a) / np.maximum(np.hypot(v[:, 0], v[:, 1]), 1e-9))
+    return np.stack(out, axis=1)
 
 
 def verify(scenario: Scenario, traj: Trajectory) -> Report:
