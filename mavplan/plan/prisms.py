@@ -45,6 +45,9 @@ RESERVE_FRACTION = 0.08
 """Share of the time limit kept back from HiGHS for loading its model and verifying its plan."""
 POLISH_FRACTION = 0.15
 """Share of the time limit the polishing LPs of the first plan may take (``mavplan.plan.prism_polish``)."""
+MILP_MAX_BINARIES = 100_000
+"""Above this, HiGHS is not run after the polish: at 5 km, 130k binaries ran 97-107 s on a 60 s limit."""
+"""Share of the time limit the polishing LPs of the first plan may take (``mavplan.plan.prism_polish``)."""
 """Share of the time limit kept back from HiGHS for loading its model and verifying its plan."""
 """Share of the time limit the lower bound (the box search on boxes inside the pieces) may take."""
 """Share of the time limit the first plan (around boxes that hold the pieces, by the exact box search) may take."""
@@ -279,6 +282,8 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
             if polished.objective < warm.objective:
                 progress.say(f"first plan polished: {warm.objective:.4f} -> {polished.objective:.4f}", force=True)
                 warm = polished
+        if warm is not None and model.n_binaries > MILP_MAX_BINARIES:  # HiGHS's presolve alone would overrun
+            return fallback(f"the MILP has {model.n_binaries} binaries, too many to improve on it in time")
         x0 = None if warm is None else start_vector(scenario, model, faces_of, warm)
         # building the rows took some of the time; passing the model to HiGHS and checking its plan take more
         remaining = deadline - time.monotonic() - RESERVE_FRACTION * time_limit_s
