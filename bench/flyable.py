@@ -2,12 +2,13 @@
 
     python bench/flyable.py [--time-limit 10] [--runs 3] [--generated 10] [--seed 0]
 
-Part 1: paper-1 and paper-2 planned with the bundled aircraft's envelope (``missions/paper-N-fw.toml``) and as
-the paper's point mass (``missions/paper-N.toml``), alternately in the same run: median time to the proof
-(``> limit`` when not proven), median proven gap, search nodes, objective Σ|a|, the smallest and largest
-horizontal speed and the largest sink of the plan, and the ratio envelope / point mass of the times.
+Part 1: paper-1 and paper-2 planned with the bundled aircraft's envelope (``missions/paper-N-fw.toml``, with its
+along-track limit), with that envelope but no along-track limit (``no along``), and as the paper's point mass
+(``missions/paper-N.toml``), alternately in the same run: median time to the proof (``> limit`` when not
+proven), median proven gap, search nodes, objective Σ|a|, the smallest and largest horizontal speed, the largest
+sink, the largest along-track deceleration and acceleration of the plan (d|v_xy|/dt), and the ratios of the times.
 Part 2: ``--generated`` random scenarios with flyable starts (speed and climb inside the envelope), boxes
-between start and goal, ``aircraft = "mpuav"``, each solved once with and once without the envelope.
+between start and goal, ``aircraft = "mpuav"``, each solved once per model.
 Goal of the issue: each paper scenario proven optimal or within 1 % in ≤ 10 s.
 """
 
@@ -28,6 +29,7 @@ sys.path.insert(0, str(ROOT))
 from mavplan.core.scenario import load_scenario, scenario_from_dict  # noqa: E402
 from mavplan.errors import MavplanError  # noqa: E402
 from mavplan.plan.solve import plan  # noqa: E402
+from mavplan.plan.verify import along_track_m_s2  # noqa: E402
 
 MISSIONS = ROOT / "missions"
 
@@ -41,7 +43,9 @@ def one_run(scenario, time_limit_s: float) -> dict:  # noqa: ANN001
         return {"wall_s": time.monotonic() - t0, "error": type(exc).__name__}
     v = traj.vel_m_s
     h = np.hypot(v[:, 0], v[:, 1])
-    info.update(wall_s=time.monotonic() - t0, objective=traj.objective, gap=traj.mip_gap, status=traj.status,
+    along = along_track_m_s2(v, traj.acc_m_s2)
+    info.update(dec_max=float(max(0.0, -along.min())), acc_max=float(max(0.0, along.max())),
+                wall_s=time.monotonic() - t0, objective=traj.objective, gap=traj.mip_gap, status=traj.status,
                 proof_s=traj.solve_time_s if traj.status == "optimal" else None,
                 vh_min=float(h.min()), vh_max=float(h.max()), sink_max=float(max(0.0, -v[:, 2].min())))
     return info
@@ -60,11 +64,12 @@ def row(label: str, model: str, runs: list[dict], limit: float) -> str:
     r0 = ok[0]
     return (f"{label:12s} {model:11s} {('> %g' % limit) if proof is None else f'{proof:.2f}':>9s} "
             f"{med([r['gap'] for r in ok]):8.2%} {int(med([r.get('nodes', 0) for r in ok])):6d} "
-            f"{med([r['objective'] for r in ok]):10.4f} {r0['vh_min']:6.2f} {r0['vh_max']:6.2f} {r0['sink_max']:5.2f}")
+            f"{med([r['objective'] for r in ok]):10.4f} {r0['vh_min']:6.2f} {r0['vh_max']:6.2f} {r0['sink_max']:5.2f}"
+            f" {r0['dec_max']:5.2f} {r0['acc_max']:5.2f}")
 
 
 HEADER = f"{'scenario':12s} {'model':11s} {'proof[s]':>9s} {'gap':>8s} {'nodes':>6s} {'objective':>10s} " \
-         f"{'vh_min':>6s} {'vh_max':>6s} {'sink':>5s}"
+         f"{'vh_min':>6s} {'vh_max':>6s} {'sink':>5s} {'dec':>5s} {'acc':>5s}"
 
 
 def generated(seed: int) -> dict:
@@ -100,6 +105,13 @@ def point_mass(d: dict) -> dict:
     return d
 
 
+def no_along(d: dict) -> dict:
+    """The scenario's envelope without its along-track limit (the envelope before it had one)."""
+    keep = ("v_max_m_s", "a_max_m_s2", "airspeed_min_m_s", "airspeed_max_m_s", "climb_rate_max_m_s",
+            "sink_rate_max_m_s", "bank_max_deg")
+    return {**d, "vehicle": {k: d["vehicle"][k] for k in keep if k in d["vehicle"]}}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     ap.add_argument("--time-limit", type=float, default=10.0, help="seconds per solve (default 10)")
@@ -110,32 +122,38 @@ def main(argv: list[str] | None = None) -> int:
     lim = args.time_limit
     print(f"time limit {lim:g} s per solve, single-threaded HiGHS; medians of {args.runs} runs\n")
     print(HEADER)
+    models = (("envelope", lambda d: d), ("no along", no_along), ("point mass", point_mass))
     for n in (1, 2):
-        fw, pm = load_scenario(MISSIONS / f"paper-{n}-fw.toml"), load_scenario(MISSIONS / f"paper-{n}.toml")
-        runs_fw, runs_pm = [], []
-        for _ in range(args.runs):  # alternate, so that the load of the machine hits both alike
-            runs_fw.append(one_run(fw, lim))
-            runs_pm.append(one_run(pm, lim))
-        print(row(f"paper-{n}", "envelope", runs_fw, lim))
-        print(row(f"paper-{n}", "point mass", runs_pm, lim))
-        w_fw, w_pm = med([r["wall_s"] for r in runs_fw]), med([r["wall_s"] for r in runs_pm])
-        print(f"{'':12s} ratio envelope / point mass: time {w_fw / w_pm:.2f}x")
+        d = load_scenario(MISSIONS / f"paper-{n}-fw.toml").to_dict()
+        scenarios = [scenario_from_dict(f(d)) for _, f in models[:2]] + [load_scenario(MISSIONS / f"paper-{n}.toml")]
+        runs: list[list[dict]] = [[] for _ in models]
+        for _ in range(args.runs):  # alternate, so that the load of the machine hits every model alike
+            for m, sc in enumerate(scenarios):
+                runs[m].append(one_run(sc, lim))
+        for (name, _), rs in zip(models, runs):
+            print(row(f"paper-{n}", name, rs, lim))
+        walls = [med([r["wall_s"] for r in rs]) for rs in runs]
+        print(f"{'':12s} ratio of times: envelope / point mass {walls[0] / walls[2]:.2f}x, "
+              f"envelope / no along {walls[0] / walls[1]:.2f}x")
     print(f"\n{args.generated} generated scenarios (aircraft mpuav, dt 0.25 s), one run each")
     print(HEADER)
-    proven = within = 0
+    proven = within = planned = 0
     for seed in range(args.seed, args.seed + args.generated):
         d = generated(seed)
         try:
-            s_fw, s_pm = scenario_from_dict(d), scenario_from_dict(point_mass(d))
+            scs = [scenario_from_dict(f(d)) for _, f in models]
         except MavplanError as exc:
             print(f"gen-{seed}: {exc}")
             continue
-        r_fw, r_pm = one_run(s_fw, lim), one_run(s_pm, lim)
-        print(row(s_fw.name, "envelope", [r_fw], lim))
-        print(row(s_pm.name, "point mass", [r_pm], lim))
-        proven += r_fw.get("status") == "optimal"
-        within += "gap" in r_fw and r_fw["gap"] <= 0.01
-    print(f"\nenvelope: {proven} of {args.generated} proven optimal, {within} within 1 % in {lim:g} s")
+        for (name, _), sc in zip(models, scs):
+            r = one_run(sc, lim)
+            print(row(sc.name, name, [r], lim))
+            if name == "envelope":
+                planned += "error" not in r
+                proven += r.get("status") == "optimal"
+                within += "gap" in r and r["gap"] <= 0.01
+    print(f"\nenvelope: {planned} of {args.generated} planned, {proven} proven optimal, {within} within 1 % "
+          f"in {lim:g} s")
     return 0
 
 

@@ -39,7 +39,7 @@ ROUNDS = 6
 STAGES = 8
 """First step (1/STAGES of the way) of the homotopy from the given plan's along-track accelerations to the
 vehicle's limits; a step that leaves no solution is halved, down to ``MIN_STAGE``."""
-MIN_STAGE = 1.0 / 128
+MIN_STAGE = 1.0 / 32
 
 
 def along_ok(scenario: Scenario, acc: np.ndarray) -> bool:
@@ -186,9 +186,9 @@ def polish(scenario: Scenario, acc: np.ndarray, K: int, base: StepBounds, deadli
     return out
 
 
-CORRIDOR_SHARE = 0.5
+CORRIDOR_SHARE = 0.25
 """With an along-track limit, the share of the time the search without it may use before the corridor LPs ..."""
-CORRIDOR_END = 0.75
+CORRIDOR_END = 0.7
 """... and the share of the time after which the corridor LPs stop (the sector search gets the rest)."""
 CORRIDOR_ARRIVALS = 4
 """Arrival steps the corridor LPs try: the plan's without the limit, then steps nearer the one its path length
@@ -234,7 +234,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, **kw
 def _arrivals(scenario: Scenario, free: branch.SearchResult, steps: tuple[int, ...], deadline: float,
               free_sc: Scenario, kw: dict):  # noqa: ANN202 - yields (K, acc (N, 3))
     """Plans without the along-track limit to start the corridor LPs from: the search's own, then the best
-    plans arriving at other steps (each searched alone, at most 1 s each, within the time left)."""
+    plans arriving at other steps (each searched alone, at most 0.5 s each, within the time left)."""
     if free.acc is None:
         return
     yield int(free.arrival_step), free.acc
@@ -248,6 +248,6 @@ def _arrivals(scenario: Scenario, free: branch.SearchResult, steps: tuple[int, .
         if K in tried or time.monotonic() > deadline:
             continue
         tried.add(K)
-        alone = branch.search(free_sc, (K,), max(0.0, min(1.0, deadline - time.monotonic())), **kw)
+        alone = branch.search(free_sc, (K,), max(0.0, min(0.5, deadline - time.monotonic())), **kw)
         if alone.acc is not None:
             yield K, alone.acc

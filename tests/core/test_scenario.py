@@ -80,8 +80,27 @@ def test_aircraft_takes_the_bundled_envelope_and_keys_override_it():
     assert not load_scenario(MISSIONS / "paper-1.toml").vehicle.has_envelope
 
 
+def test_along_track_limits_come_from_the_aircraft_or_a_key_and_need_a_minimum_speed():
+    s = load_scenario(MISSIONS / "paper-1-fw.toml")
+    assert (s.vehicle.accel_max_m_s2, s.vehicle.decel_max_m_s2) == (0.8, 0.4)
+    # 0.5·g·TECS_SINK_MIN / V at the fastest airspeed (TECS_SINK_MIN 2 m/s): the limit is below the TECS rule
+    assert s.vehicle.decel_max_m_s2 <= 0.5 * 9.80665 * 2.0 / s.vehicle.airspeed_max_m_s
+    assert s.vehicle.accel_max_m_s2 <= 0.5 * 9.80665 * s.vehicle.climb_rate_max_m_s / s.vehicle.airspeed_max_m_s
+    d = s.to_dict()
+    d["vehicle"]["decel_max_m_s2"] = 0.3
+    assert scenario_from_dict(d).vehicle.decel_max_m_s2 == 0.3
+    plain = load_scenario(MISSIONS / "paper-1.toml").to_dict()
+    plain["vehicle"]["decel_max_m_s2"] = 0.4
+    with pytest.raises(InputError, match="vehicle.decel_max_m_s2.*airspeed_min_m_s"):
+        scenario_from_dict(plain)
+    plain["vehicle"]["airspeed_min_m_s"] = 12.0
+    v = scenario_from_dict(plain).vehicle
+    assert v.has_envelope and v.decel_max_m_s2 == 0.4 and v.accel_max_m_s2 is None
+
+
 @pytest.mark.parametrize("key, value, needle", [
     ("aircraft", "cessna", "vehicle.aircraft"),
+    ("accel_max_m_s2", -1.0, "vehicle.accel_max_m_s2"),
     ("airspeed_min_m_s", 30.0, "vehicle.airspeed_min_m_s"),
     ("bank_max_deg", -5.0, "vehicle.bank_max_deg"),
     ("climb_rate_max_m_s", "fast", "vehicle.climb_rate_max_m_s"),

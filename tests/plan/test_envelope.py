@@ -76,7 +76,9 @@ def test_search_matches_highs_where_the_minimum_speed_binds():
 
 @pytest.mark.slow
 def test_paper_2_fw_is_proven_inside_the_envelope_and_costs_more_than_the_point_mass():
-    s = load_scenario(MISSIONS / "paper-2-fw.toml")
+    d = load_scenario(MISSIONS / "paper-2-fw.toml").to_dict()  # its envelope without the along-track limit
+    d["vehicle"] = {k: v for k, v in d["vehicle"].items() if k not in ("aircraft", "accel_max_m_s2", "decel_max_m_s2")}
+    s = scenario_from_dict(d)
     traj = plan(s, time_limit_s=60, quiet=True)
     assert traj.status == "optimal" and verify.verify(s, traj).ok
     v, a = traj.vel_m_s, traj.acc_m_s2
