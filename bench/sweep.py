@@ -16,15 +16,22 @@ Timings go to OUT/timings.csv.  On a shared machine the absolute figures are noi
 
 from __future__ import annotations
 
-import argparse
-import csv
-import math
 import os
-import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
+
+# Single-threaded BLAS here too, as dask.distributed sets for its worker processes (OMP/MKL/OPENBLAS_NUM_THREADS=1):
+# without it the plain loop's OpenBLAS threads spin on the tiny arrays of a flight and cost ~35 % more CPU per
+# flight on these 2 cores, which reads as a Dask *gain*.  Set before numpy is imported.
+for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import csv  # noqa: E402
+import math  # noqa: E402
+import signal  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "missions" / "paper-2.toml"
