@@ -115,14 +115,16 @@ def test_verify_names_a_plan_that_brakes_beyond_the_limit():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize("seed", [1, 2, 4])
 def test_sector_search_matches_highs_on_the_along_track_model(seed):
     # The sector model (heading cone, minimum speed and along rows per sector) by the search's branching on
     # sectors and by HiGHS's MILP with sector binaries: the same optimum.
     d = turn(seed, dt_s=1.0)
+    rng = np.random.default_rng(seed)
     d["obstacles"] = []
-    d["planner"]["horizon_s"] = 9.0
-    d["goal"]["pos_m"] = [0.6 * float(c) for c in d["goal"]["pos_m"][:2]] + [20.0]
+    d["planner"]["horizon_s"] = 10.0
+    d["start"]["vel_m_s"] = [float(rng.uniform(14.0, 16.0)), 0.0, 0.0]
+    d["goal"]["pos_m"] = [float(rng.uniform(95.0, 110.0)), float(rng.uniform(30.0, 50.0)), 20.0]
     s = scenario_from_dict(d)
     steps = reachability_check(s)
     ours = branch.search(s, steps, 120.0)
@@ -133,6 +135,8 @@ def test_sector_search_matches_highs_on_the_along_track_model(seed):
         return
     assert res.status == "optimal"
     assert ours.objective == pytest.approx(res.objective, rel=2e-4, abs=1e-6)
+    free = branch.search(scenario_from_dict(without_along(d)), steps, 60.0)
+    assert free.objective < ours.objective - 0.2  # the limit binds: the search branched on sectors for it
 
 
 def test_rows_of_a_sector_include_both_accelerations_of_its_step():
