@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict
+from dataclasses import asdict, replace
 
 import pytest
 
-from mavplan.core.aircraft import AIRCRAFT
+from mavplan.core.aircraft import AIRCRAFT, G_M_S2
 from mavplan.errors import EnvelopeError
 from mavplan.flight.jsbsim_model import FT, STALL_SPEED_M_S, aircraft_root, load_model, measure_envelope, trim
 
@@ -80,7 +80,13 @@ def test_model_files_ship_with_the_package():
 def test_the_bundled_envelope_table_is_what_the_model_measures():
     """core.aircraft's table (what `aircraft = "mpuav"` plans with) equals a fresh measurement from trims."""
     m = measure_envelope()
-    assert asdict(m.envelope) == asdict(AIRCRAFT["mpuav"])
+    mpuav = AIRCRAFT["mpuav"]
+    # the along-track limits are the autopilot's (TECS's speed-demand rule, core.aircraft), not the airframe's:
+    # the model measures the rest, and can brake and speed up at least that much at airspeed_max
+    assert asdict(m.envelope) == asdict(replace(mpuav, accel_max_m_s2=None, decel_max_m_s2=None))
+    v_top, sink_top = m.idle_sink_m_s[-1]
+    assert G_M_S2 * sink_top / v_top >= mpuav.decel_max_m_s2  # an idle glide's energy loss, flown level
+    assert G_M_S2 * m.full_throttle_climb_m_s[-1][1] / m.full_throttle_climb_m_s[-1][0] >= mpuav.accel_max_m_s2  # full throttle's excess
     assert STALL_SPEED_M_S <= m.stall_speed_m_s < m.envelope.airspeed_min_m_s / 1.25
     # the derived limits really hold on the model: a trimmed climb at climb_rate_max and a steady idle glide
     # at sink_rate_max both exist at airspeed_max; the climb also at airspeed_min
