@@ -53,7 +53,8 @@ class Vehicle:
 
     Envelope fields (``None``: no such limit; all ``None``: the paper's point mass): the horizontal speed
     ``|v_xy|`` within [``airspeed_min_m_s``, ``airspeed_max_m_s``] (still air), ``v_z`` within
-    [−``sink_rate_max_m_s``, ``climb_rate_max_m_s``], and ``|a_xy| ≤ g·tan(bank_max_deg)``.  ``aircraft`` names the
+    [−``sink_rate_max_m_s``, ``climb_rate_max_m_s``], ``|a_xy| ≤ g·tan(bank_max_deg)``, and the along-track
+    acceleration d|v_xy|/dt within [−``decel_max_m_s2``, ``accel_max_m_s2``].  ``aircraft`` names the
     bundled aircraft (``mavplan.core.aircraft``) the values were taken from.
     """
 
