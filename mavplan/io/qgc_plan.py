@@ -40,10 +40,12 @@ ALT_MODE_MIXED = 0
 _ALT_KEYS = ("AltitudeMode", "Altitude", "AMSLAltAboveTerrain")
 _POLYGON = {True: mi.CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, False: mi.CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION}
 _CIRCLE = {True: mi.CMD_NAV_FENCE_CIRCLE_INCLUSION, False: mi.CMD_NAV_FENCE_CIRCLE_EXCLUSION}
-#: NAV commands whose param4 is a yaw angle (common.xml: WAYPOINT, LOITER_UNLIM/TURNS/TIME, LAND, TAKEOFF).
-#: QGC writes an unset yaw as null (NaN); mavplan's fixed-wing missions command no yaw, so their 0.0 there
-#: is written as null too (0 would mean "face north" on a vehicle that honours it).
-YAW_PARAM4_COMMANDS = frozenset({16, 17, 18, 19, 21, 22})
+#: NAV commands whose param4 is a yaw angle that may be left unset (common.xml: WAYPOINT, LOITER_UNLIM, LAND,
+#: TAKEOFF).  QGC writes an unset yaw as null (NaN); mavplan's fixed-wing missions command no yaw, so their 0.0
+#: there is written as null too (0 would mean "face north" on a vehicle that honours it).  LOITER_TURNS (18) and
+#: LOITER_TIME (19) are left as numbers: ArduPlane refuses a NaN param4 for them (MAV_MISSION_INVALID_PARAM4,
+#: AP_Mission::sanity_check_params; seen in 4.6.2 SITL), while it takes one for 16, 17, 21 and 22.
+YAW_PARAM4_COMMANDS = frozenset({16, 17, 21, 22})
 
 
 @dataclass(frozen=True)

@@ -39,7 +39,7 @@ LOCATION_ALT_MAX_M = 83000.0
 #: Commands whose content is a Location (AP_Mission::stored_in_location).
 LOCATION_COMMANDS = frozenset({16, 17, 18, 19, 21, 22, 30, 31, 82, 92, 94, 179, 189, 191, 201, 84, 85})
 #: param4 (bit 3) or param3 (bit 2) may be NaN for these commands (AP_Mission::sanity_check_params).
-_NAN_OK = {16: {4}, 21: {4}, 22: {4}, 84: {4}, 85: {3, 4}}
+_NAN_OK = {16: {4}, 17: {4}, 21: {4}, 22: {4}, 84: {4}, 85: {3, 4}}  # 17: SITL 4.6.2 takes a NaN yaw too
 #: Commands that keep params as plain typed fields: command -> C type of param1..4 ('p1' = the uint16 p1,
 #: None = not kept).  The special cases (16, 17, 18, 19, 21, 31) are handled in code.
 _PLAIN: dict[int, tuple[str | None, ...]] = {

@@ -143,7 +143,8 @@ def _held_to_envelope(scenario: Scenario, params: list[tuple[str, float]], speed
     # the slowest planned speed: the envelope's airspeed_min, which the plan keeps to (else the 1st percentile
     # of the pieces' speeds: the piece into the exact goal can be short)
     v_lo = v.airspeed_min_m_s if v.airspeed_min_m_s is not None else float(np.percentile(speed_m_s, 1.0))
-    as_min = max(math.floor(2 * v_lo * math.sqrt(math.cos(math.radians(roll_deg)))) / 2, 5.0)
+    # whole m/s, rounded down: ArduPlane 4.6 stores AIRSPEED_MIN as an AP_Int16 (11.5 reads back 11, seen in SITL)
+    as_min = float(max(math.floor(v_lo * math.sqrt(math.cos(math.radians(roll_deg))) + 1e-9), 5))
     p["AIRSPEED_MIN"] = as_min
     p["STALL_PREVENTION"] = 1.0
     if v.airspeed_max_m_s is not None:
@@ -186,7 +187,7 @@ def _envelope_notes(p: dict[str, float], scenario: Scenario) -> tuple[str, ...]:
     env = lambda x, unit: "-" if x is None else f"{x:g} {unit}"  # noqa: E731
     rules = {
         "AIRSPEED_MIN": f"the slowest the plan flies (envelope airspeed_min {env(v.airspeed_min_m_s, 'm/s')}) x "
-                        "sqrt(cos ROLL_LIMIT_DEG), 0.5 m/s steps: with STALL_PREVENTION ArduPlane caps the bank at "
+                        "sqrt(cos ROLL_LIMIT_DEG), whole m/s down (an integer parameter): with STALL_PREVENTION ArduPlane caps the bank at "
                         "acos((AIRSPEED_MIN/V)^2) (never below 25 deg), so the limit bank stays allowed",
         "STALL_PREVENTION": "the bank limit of AIRSPEED_MIN above holds, as the flight emulation assumes",
         "AIRSPEED_MAX": f"the envelope's airspeed_max {env(v.airspeed_max_m_s, 'm/s')} (at least AIRSPEED_CRUISE)",

@@ -50,7 +50,8 @@ def test_altitude_is_whole_centimetres_truncated_and_frames_read_back_as_ardupla
 
 
 @pytest.mark.parametrize("item, result", [
-    (MissionItem(5, 17, 6, param4=float("nan"), **POS), 9),            # NaN only where AP_Mission allows it
+    (MissionItem(5, 19, 6, param4=float("nan"), **POS), 9),            # NaN only where AP_Mission allows it
+    (MissionItem(5, 18, 6, param4=float("nan"), **POS), 9),            # (LOITER_TIME/TURNS refused in 4.6.2 SITL)
     (MissionItem(5, 16, 6, param2=float("inf"), **POS), 7),
     (MissionItem(5, 16, 6, x_lat_e7=900000001, y_lon_e7=0), 10),
     (MissionItem(5, 16, 6, x_lat_e7=1, y_lon_e7=-1800000001), 11),
@@ -97,6 +98,6 @@ def test_values_arduplane_keeps_differently_are_told_and_refusals_stop_the_uploa
     (note,) = check_for_vehicle(ardupilot, items, "upload mission")
     assert "item 1 param2 300 as 255" in note and "item 2" not in note
     assert check_for_vehicle(other, items, "upload mission") == ()
-    bad = items + (MissionItem(3, 17, 6, param4=float("nan"), **POS),)
-    with pytest.raises(InputError, match=r"item 3 \(command 17\): ArduPilot would refuse it.*INVALID_PARAM4"):
+    bad = items + (MissionItem(3, 19, 6, param4=float("nan"), **POS),)
+    with pytest.raises(InputError, match=r"item 3 \(command 19\): ArduPilot would refuse it.*INVALID_PARAM4"):
         check_for_vehicle(ardupilot, bad, "upload mission")
