@@ -165,7 +165,11 @@ class VehicleLink:
 
     ``recv`` returns only messages from (``target_system``, ``target_component``) and, once a signed
     ``session`` is proved (see the module docstring), only frames of that session; ``foreign_count`` counts
-    messages from others, ``outside_session_count`` signed frames of the target outside the session.
+    messages from others, ``outside_session_count`` signed frames of the target outside the session,
+    ``undecoded_count`` frames pymavlink could not decode (UNKNOWN_<id>, BAD_DATA): those are not counted as
+    foreign, since an undecoded frame reads as from system 0/0 whoever sent it -- observed in ArduPlane 4.6.2
+    SITL, whose ArduPilot-dialect messages (ids 152, 163, 164, 168, 178, 193, 11020, 11030) the common dialect
+    parses as UNKNOWN.
     ``is_ardupilot`` tells the verifier that seq 0 reads back as home.
     """
 
@@ -179,6 +183,7 @@ class VehicleLink:
         self.log = log or (lambda _m: None)
         self.foreign_count = 0
         self.outside_session_count = 0
+        self.undecoded_count = 0
         self.session: SigningSession | None = None
         self._last_hb = 0.0
 
@@ -204,7 +209,9 @@ class VehicleLink:
             left = deadline - time.monotonic()
             msg = self.conn.recv(min(max(0.0, left), 0.5))
             if msg is not None:
-                if msg.get_srcSystem() != self.target_system or msg.get_srcComponent() != self.target_component:
+                if msg.get_type().startswith(("UNKNOWN", "BAD_DATA")):
+                    self.undecoded_count += 1   # not from another system: its source is not known
+                elif msg.get_srcSystem() != self.target_system or msg.get_srcComponent() != self.target_component:
                     self.foreign_count += 1
                 elif self.session is not None and not self.session.admits(msg):
                     self.outside_session_count += 1

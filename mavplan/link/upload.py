@@ -93,6 +93,35 @@ def _after_failure(link: VehicleLink, items: tuple[MissionItem, ...], mission_ty
     return LinkError(f"{exc}; now {cmp.describe()}"), True
 
 
+def held_fence_count(link: VehicleLink, timeouts: Timeouts) -> int | None:
+    """How many fence items the vehicle holds (MISSION_REQUEST_LIST for the fence -> MISSION_COUNT), or None
+    when it does not say: a MISSION_ACK (MAV_MISSION_UNSUPPORTED from a vehicle without fences, DENIED, ...)
+    or no answer within the item timeout (asked twice).  Nothing is downloaded."""
+    request = link.mav.mission_request_list_encode(link.target_system, link.target_component, MISSION_TYPE_FENCE)
+    for _ in range(2):
+        link.send(request)
+        deadline = time.monotonic() + timeouts.item_s
+        while (left := deadline - time.monotonic()) > 0:
+            msg = link.recv(left)
+            if msg is None or int(getattr(msg, "mission_type", 0) or 0) != MISSION_TYPE_FENCE:
+                continue
+            if msg.get_type() == "MISSION_COUNT":
+                return int(msg.count)
+            if msg.get_type() == "MISSION_ACK":
+                return None
+    return None
+
+
+def _stale_fence_note(link: VehicleLink, timeouts: Timeouts) -> str | None:
+    """A warning when a mission without a fence leaves the vehicle's earlier fence in place (observed in
+    ArduPlane 4.6.2 SITL: the old fence and FENCE_ENABLE stay after such an upload)."""
+    n = held_fence_count(link, timeouts)
+    if not n:
+        return None
+    return (f"warning: the mission has no fence, but the vehicle still holds a {n}-item fence from before "
+            f"(uploading a mission leaves the fence as it was); `mavplan clear --to URL --fence` removes it")
+
+
 def _params_text(outcomes: tuple[ParamOutcome, ...]) -> tuple[str, bool, bool]:
     refused = [o for o in outcomes if o.status == "refused"]
     changed = [o for o in outcomes if o.status == "changed"]
@@ -155,6 +184,12 @@ def upload_mission(link: VehicleLink, mission: Mission, timeouts: Timeouts = Tim
         if link.is_ardupilot and mission_type == MISSION_TYPE_MISSION and onboard:
             home = (onboard[0].x_lat_e7, onboard[0].y_lon_e7, onboard[0].z_alt_m)
         verified[name] = len(items)
+    if failure is None and not mission.fence and link.is_ardupilot:
+        # ArduPilot only: MAVSDK's MissionRawServer (tests/link/test_link_mavsdk.py) reports a phantom empty
+        # incoming mission after a fence MISSION_REQUEST_LIST, so other autopilots are not asked
+        stale = _stale_fence_note(link, timeouts)
+        if stale:
+            notes.append(stale)
     if failure is not None and log:
         for note in notes:   # the report that would carry them is not returned
             log(note)
@@ -169,6 +204,9 @@ def upload_mission(link: VehicleLink, mission: Mission, timeouts: Timeouts = Tim
         if failure is not None:
             raise type(failure)(f"{failure}; parameters set anyway although the mission is NOT verified: {text}")
         if refused or changed:
+            if log:
+                for note in notes:   # the report that would carry them is not returned
+                    log(note)
             cls = LinkError if refused else MissionMismatchError
             raise cls(f"mission verified ({', '.join(f'{v} {k} items' for k, v in verified.items())}), "
                       f"but {text}")

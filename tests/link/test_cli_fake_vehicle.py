@@ -77,7 +77,8 @@ def test_upload_download_params_and_ctrl_c(tmp_path, fake_process):
                 seen[msg.param_index] = msg.param_id
         assert total == len(ARDUPLANE_PARAMS) and sorted(seen) == list(range(total))
         assert set(seen.values()) == set(ARDUPLANE_PARAMS)
-        # MAVProxy's `param set WP_RADIUS 45.7`: PARAM_SET with the type it was listed with; int16 rounds
+        # MAVProxy's `param set WP_RADIUS 45.7`: PARAM_SET with the type it was listed with; an int16
+        # truncates, as AP_Param::set_float does (observed in ArduPlane 4.6.2 SITL: AIRSPEED_MIN 11.5 reads back 11)
         link.send(link.mav.param_set_encode(link.target_system, link.target_component, b"WP_RADIUS", 45.7, 4))
         deadline = time.monotonic() + 5
         value = None
@@ -85,7 +86,7 @@ def test_upload_download_params_and_ctrl_c(tmp_path, fake_process):
             msg = link.recv(1.0)
             if msg is not None and msg.get_type() == "PARAM_VALUE" and msg.param_id == "WP_RADIUS":
                 value = msg.param_value
-        assert value == 46.0
+        assert value == 45.0
     finally:
         link.close()
 

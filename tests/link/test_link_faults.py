@@ -166,14 +166,15 @@ def test_unsigned_ground_station_talking_to_a_signing_vehicle_is_told_so():
 
 
 def test_params_refused_and_changed_are_each_reported():
+    # AP_Param::set_float truncates (observed in ArduPlane 4.6.2 SITL: an AP_Int16 11.5 reads back 11)
     mission = replace(NEW, params=(("WP_RADIUS", 55.5), ("NO_SUCH_PARAM", 1.0), ("AIRSPEED_CRUISE", 23.0)))
     with vehicle_link() as (v, link):
         with pytest.raises(LinkError) as info:
             upload_mission(link, mission, replace(FAST, retries=1), send_params=True)
     msg = str(info.value)
     assert "1 parameter(s) refused and 1 changed (1 set as sent)" in msg
-    assert "NO_SUCH_PARAM" in msg and "WP_RADIUS: 55.5 sent, the vehicle holds 56" in msg
-    assert v.params["AIRSPEED_CRUISE"] == 23.0 and v.params["WP_RADIUS"] == 56.0
+    assert "NO_SUCH_PARAM" in msg and "WP_RADIUS: 55.5 sent, the vehicle holds 55" in msg
+    assert v.params["AIRSPEED_CRUISE"] == 23.0 and v.params["WP_RADIUS"] == 55.0
 
 
 def test_changed_param_alone_is_a_mismatch():

@@ -20,7 +20,8 @@ def stored(item: MissionItem, seq: int) -> MissionItem:
     """The item as ArduPlane stores it and reads it back (``ardupilot_storage``); raises StorageError."""
     item = replace(item, seq=seq)
     if item.mission_type == MISSION_TYPE_FENCE:
-        return aps.store_fence(item)
+        # fence items read back autocontinue 0 (observed in ArduPlane 4.6.2 SITL: vertices, circles, return point)
+        return replace(aps.store_fence(item), autocontinue=0)
     try:
         return aps.load(aps.store(item), seq)
     except aps.NotModelled:

@@ -32,6 +32,7 @@ re-requesting vehicle of the benchmark.
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from dataclasses import dataclass, field
@@ -76,16 +77,20 @@ class FakeVehicleConfig:
     reboot_downtime_s: float = 2.0
     foreign_system_id: int | None = None     # also talk as this system: heartbeats and bogus mission traffic
     signing_key: bytes | None = None
+    fences: bool = True                      # False: a vehicle without fences (MAV_MISSION_UNSUPPORTED)
     params: dict[str, tuple[float, str]] = field(default_factory=lambda: {
         "WP_RADIUS": (90.0, "int16"), "WP_LOITER_RAD": (60.0, "int16"), "AIRSPEED_CRUISE": (22.0, "float"),
-        "AIRSPEED_MAX": (30.0, "int16"), "NAVL1_PERIOD": (17.0, "float"), "TECS_HDEM_TCONST": (3.0, "float"),
+        "AIRSPEED_MIN": (10.0, "int16"), "AIRSPEED_MAX": (30.0, "int16"), "NAVL1_PERIOD": (17.0, "float"),
+        "TECS_HDEM_TCONST": (3.0, "float"),
         "TECS_SPDWEIGHT": (1.0, "float"), "TECS_CLMB_MAX": (5.0, "float"), "TECS_SINK_MAX": (5.0, "float"),
         "TECS_PITCH_MAX": (15.0, "int8"), "PTCH_LIM_MAX_DEG": (20.0, "float"),
-        "RTL_ALTITUDE": (100.0, "float"), "TRIM_ARSPD_CM": (2200.0, "int32"), "ALT_HOLD_RTL": (10000.0, "int32"),
+        "RTL_ALTITUDE": (100.0, "float"),
         "FENCE_ENABLE": (0.0, "int8"), "FENCE_ACTION": (1.0, "int8"),
     })
-    """name → (initial value, ArduPilot storage type): PARAM_SET rounds and saturates to the type, as
-    ArduPilot's ``set_float`` does; it does not enforce the documented ranges."""
+    """name → (initial value, ArduPilot storage type), ArduPlane 4.6 names and types (no TRIM_ARSPD_CM or
+    ALT_HOLD_RTL: observed in ArduPlane 4.6.2 SITL, which has AIRSPEED_CRUISE and RTL_ALTITUDE instead, and
+    AIRSPEED_MIN / AIRSPEED_MAX as AP_Int16).  PARAM_SET converts to the type as ArduPilot's
+    ``AP_Param::set_float`` does; it does not enforce the documented ranges."""
 
 
 class FakeVehicle(TimesyncAndParamList):
@@ -261,6 +266,9 @@ class FakeVehicle(TimesyncAndParamList):
             if self.receiving:
                 self._ack(peer, DENIED, mtype)
                 return
+            if mtype == MISSION_TYPE_FENCE and not self.cfg.fences:
+                self._ack(peer, 3, mtype)   # MAV_MISSION_UNSUPPORTED
+                return
             items = self.mission if mtype == MISSION_TYPE_MISSION else self.fence
             self._send(self.mav.mission_count_encode(peer[0], peer[1], len(items), mtype))
         elif kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
@@ -412,9 +420,14 @@ class FakeVehicle(TimesyncAndParamList):
             return  # ArduPilot ignores unknown names: no PARAM_VALUE
         kind = spec[1]
         value = float(msg.param_value)
-        if kind != "float":
+        if not math.isfinite(value):
+            value = self.params[name]   # AP_Param::set_float ignores NaN and inf
+        elif kind != "float":
+            # AP_Param::set_float: add 0.01 away from zero, saturate, then the C cast truncates toward zero,
+            # so 11.5 is stored as 11 in an AP_Int16 (observed in ArduPlane 4.6.2 SITL: AIRSPEED_MIN 11.5 -> 11)
             bits = {"int8": 8, "int16": 16, "int32": 32}[kind]
-            value = float(min(max(round(value), -(1 << (bits - 1))), (1 << (bits - 1)) - 1))
+            v = float(np.float32(value) + np.float32(math.copysign(0.01, value)))
+            value = float(math.trunc(min(max(v, -(1 << (bits - 1))), (1 << (bits - 1)) - 1)))
         self.params[name] = value
         self._param_value(name)
 
