@@ -131,7 +131,8 @@ def test_truncated_new_mission_after_a_failed_upload_exits_7():
     (MissionItem(5, 16, 6, x_lat_e7=1, y_lon_e7=1, z_alt_m=1e39), "beyond a float32"),
     (MissionItem(5, 70000, 2), "is not a MAV_CMD"),
     (MissionItem(5, 16, 40, x_lat_e7=1, y_lon_e7=1), "is not a MAV_FRAME"),
-    (MissionItem(5, 17, 6, param4=float("nan"), x_lat_e7=1, y_lon_e7=1), "ArduPilot would refuse it"),
+    (MissionItem(5, 18, 6, param1=2.0, param4=float("nan"), x_lat_e7=1, y_lon_e7=1),   # LOITER_TURNS: no NaN yaw
+         "ArduPilot would refuse it"),
     (MissionItem(5, 177, 2, param1=99.0, param2=1.0), "DO_JUMP to item 99"),
     (MissionItem(5, 16, 6, current=2, x_lat_e7=1, y_lon_e7=1), "guided-mode command"),
 ])
