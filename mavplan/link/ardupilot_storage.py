@@ -3,7 +3,7 @@
 Written from ArduPilot's ``libraries/AP_Mission/AP_Mission.cpp`` (``sanity_check_params``,
 ``mavlink_int_to_mission_cmd``, ``mission_cmd_to_mavlink_int``, ``stored_in_location``,
 ``read_cmd_from_storage``), ``AP_Mission.h`` (the C types of each command's content) and
-``libraries/GCS_MAVLink/MissionItemProtocol_Fence.cpp`` (fence items).  Nothing is copied; the rules are:
+``libraries/GCS_MAVLink/MissionItemProtocol_Fence.cpp`` (fence items), checked against ArduPlane 4.6.2 SITL.  Nothing is copied; the rules are:
 
 * an item becomes a ``Mission_Command``: a 16-bit ``p1`` and a few typed fields per command; every param
   the command does not keep reads back as 0, ``current`` as 0 and ``autocontinue`` as 1;
@@ -12,7 +12,7 @@ Written from ArduPilot's ``libraries/AP_Mission/AP_Mission.cpp`` (``sanity_check
 * commands with a position keep lat/lon in degE7 and the altitude in whole centimetres (``z * 100.0f``
   truncated) with a relative/absolute/terrain flag, so frame 6 reads back as 3, 5 and 2 (MISSION) as 0;
 * commands without a position (DO_CHANGE_SPEED, RTL, ...) keep no frame and no x/y/z: frame 0, x = y = z = 0;
-* NaN is refused except in param4 of NAV_WAYPOINT/LAND/TAKEOFF/VTOL_TAKEOFF (and param3 of VTOL_LAND),
+* NaN is refused except in param4 of NAV_WAYPOINT/LOITER_UNLIM/LAND/TAKEOFF/VTOL_TAKEOFF (and param3 of VTOL_LAND),
   infinity always (MAV_MISSION_INVALID_PARAMn); lat beyond ±90°, lon beyond ±180°, a NaN altitude or one
   beyond ±83 km are refused; an unknown command is MAV_MISSION_UNSUPPORTED.
 
@@ -203,7 +203,8 @@ def store_fence(item: MissionItem) -> MissionItem:
         p1 = 0.0
     else:
         raise StorageError(UNSUPPORTED, f"command {c} is not a fence item")
-    return MissionItem(item.seq, c, 0, 0, 1, p1, 0.0, 0.0, 0.0, int(item.x_lat_e7), int(item.y_lon_e7), 0.0,
+    # autocontinue reads back 0 for fence items (observed in ArduPlane 4.6.2 SITL)
+    return MissionItem(item.seq, c, 0, 0, 0, p1, 0.0, 0.0, 0.0, int(item.x_lat_e7), int(item.y_lon_e7), 0.0,
                        MISSION_TYPE_FENCE)
 
 
