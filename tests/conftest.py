@@ -34,3 +34,18 @@ def paper_plan(request):
 def paper_plan_of():
     """Function n -> (Scenario, Trajectory) for paper scenario n (solved once, cached)."""
     return _paper
+
+
+@pytest.fixture(scope="session")
+def missions():
+    """A synthetic plan's missions for ArduPilot, PX4 and a take-off and landing (the io tests' inputs)."""
+    from mavplan.mission.build import build_mission
+    from mavplan.mission.options import MissionOptions
+    from synthetic_mission import swerve
+
+    scenario, traj = swerve()
+    return {
+        "ardupilot": build_mission(scenario, traj),
+        "px4": build_mission(scenario, traj, MissionOptions(autopilot="px4")),
+        "land": build_mission(scenario, traj, MissionOptions(end="land", takeoff=True)),
+    }

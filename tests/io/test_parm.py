@@ -5,22 +5,8 @@ from __future__ import annotations
 import pytest
 
 from mavplan.errors import InputError
-from mavplan.mission.build import build_mission
-from mavplan.mission.options import MissionOptions
 from mavplan.io.parm import read_params, write_params
 
-from synthetic_mission import swerve
-
-
-@pytest.fixture(scope="module")
-def missions():
-    """A synthetic plan's missions for ArduPilot, PX4 and a take-off and landing."""
-    scenario, traj = swerve()
-    return {
-        "ardupilot": build_mission(scenario, traj),
-        "px4": build_mission(scenario, traj, MissionOptions(autopilot="px4")),
-        "land": build_mission(scenario, traj, MissionOptions(end="land", takeoff=True)),
-    }
 
 
 # -------------------------------------------------------------------------------------------- .parm

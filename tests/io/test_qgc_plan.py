@@ -21,17 +21,6 @@ from mavplan.mission.options import MissionOptions
 from synthetic_mission import swerve
 
 
-@pytest.fixture(scope="module")
-def missions():
-    """A synthetic plan's missions for ArduPilot, PX4 and a take-off and landing."""
-    scenario, traj = swerve()
-    return {
-        "ardupilot": build_mission(scenario, traj),
-        "px4": build_mission(scenario, traj, MissionOptions(autopilot="px4")),
-        "land": build_mission(scenario, traj, MissionOptions(end="land", takeoff=True)),
-    }
-
-
 DATA = Path(__file__).resolve().parents[1] / "data"
 # Saved by QGroundControl (groundStation "QGroundControl"): a PX4 mission with an inclusion polygon, six
 # exclusion circles, a camera-mode item with null params and a null yaw on every waypoint.  From the public

@@ -3,31 +3,15 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 
-import numpy as np
 import pytest
 
 from mavplan.errors import InputError
-from mavplan.mission.build import build_mission
-from mavplan.mission.options import MissionOptions
 from mavplan.mission import items as mi
 from mavplan.io.mission_file import read_mission
 from mavplan.io.qgc_plan import write_plan
-from mavplan.io.wpl import read_waypoints, write_waypoints
+from mavplan.io.wpl import write_waypoints
 
-from synthetic_mission import swerve
-
-
-@pytest.fixture(scope="module")
-def missions():
-    """A synthetic plan's missions for ArduPilot, PX4 and a take-off and landing."""
-    scenario, traj = swerve()
-    return {
-        "ardupilot": build_mission(scenario, traj),
-        "px4": build_mission(scenario, traj, MissionOptions(autopilot="px4")),
-        "land": build_mission(scenario, traj, MissionOptions(end="land", takeoff=True)),
-    }
 
 
 def _without_extras(m: mi.Mission) -> mi.Mission:
