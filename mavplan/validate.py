@@ -36,6 +36,8 @@ from mavplan.flight.turbulence import Turbulence
 from mavplan.mission.items import Mission
 
 ACC_TOLERANCE = 1.25
+ENTERS = "the flown track enters "
+"""How the failure of a track entering a real box or solid begins (``mavplan.sweep.until_safe`` tells it apart)."""
 ACC_PERCENTILE = 99.0
 GOAL_COAST_S = 0.5
 """How far past the goal's acceptance the goal miss looks (straight on: ArduPlane's bank takes ~0.5 s to build)."""
@@ -218,7 +220,7 @@ def _clearances(scenario: Scenario, pos: np.ndarray, t: np.ndarray, failures: li
         if c < 0:
             first = int(np.flatnonzero(sd < 0)[0])
             entry, entry_t = tuple(float(v) for v in pos[first]), float(t[first])
-            failures.append(f"the flown track enters {name} ({-c:.2f} m deep at t = {t[j]:.2f} s; entered at "
+            failures.append(f"{ENTERS}{name} ({-c:.2f} m deep at t = {t[j]:.2f} s; entered at "
                             f"t = {t[first]:.2f} s)")
         elif cross is not None:
             c, j = 0.0, cross   # through the box between two samples: no sample inside to measure a depth

@@ -5,10 +5,17 @@ One round: plan → mission → ``fly_many`` over the calm flight plus ``seeds``
 direction drawn uniformly on 0–360° per seed, ``turbulence`` seeded by the seed; seeds 0..N-1, so seeds from N
 on were never flown).  For each box b, c_b = the least clearance any flight kept to it.  The round passes when
 every flight's verdict passes and every c_b ≥ ``floor_m``.  Otherwise each box with c_b < ``floor_m`` gets the
-margin ``margin_b + (floor_m − c_b)``, rounded up to 0.1 m (``Scenario.with_margins``) and the next round solves again, up to
-``max_rounds`` rounds.  A failure no margin can cure (a flight that misses the goal or stalls while no box is
-too close, or weather in which the start state cannot be flown) ends the loop at once.  No mission passes →
-``ValidationFailed`` (exit 8); nothing is written by the caller.
+margin ``margin_b + (floor_m − c_b)``, rounded up to 0.1 m (``Scenario.with_margins``) and the next round solves
+again, up to ``max_rounds`` rounds.
+
+What a flight must show: the calm flight passes the whole verdict (``mavplan.validate``: clearance, ground, the goal
+within the margin, the accelerations and the envelope).  A flight in wind or turbulence must keep the floor to every
+real box, stay above the ground (and the floor height) and reach the goal's waypoint; how far it passes from the
+goal point is reported (the worst such miss, on stderr and in ``Round.worst_goal_miss_m``), not failed, because
+a margin cannot cure it and a fixed wing in a 5 m/s crosswind passes a few metres off any point it is sent to.
+A failure no margin can cure (a calm flight that fails, a windy one that never reaches the goal or hits the
+ground while no box is too close, or weather in which the start state cannot be flown) ends the loop at once.
+No mission passes → ``ValidationFailed`` (exit 8); nothing is written by the caller.
 """
 
 from __future__ import annotations
@@ -27,7 +34,7 @@ from mavplan.plan.solve import plan
 from mavplan.sweep.draws import LEVELS, WIND_MAX_M_S, Range, Weather, draw_weather
 from mavplan.sweep.engine import FlightError, FlightTask, fly_many
 from mavplan.sweep.options import FLOOR_M, GROWTH_STEP_M, ROUNDS
-from mavplan.validate import ValidationReport
+from mavplan.validate import ENTERS, ValidationReport
 
 
 
@@ -42,6 +49,8 @@ class Round:
     worst: ValidationReport
     worst_weather: Weather
     passed: bool
+    worst_goal_miss_m: float = 0.0
+    """The largest goal miss of the flights in wind or turbulence (reported, not failed)."""
 
 
 @dataclass(frozen=True)
@@ -110,27 +119,44 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
                                        f"{_describe(w)} cannot be flown ({r.message})")
         clear = tuple(min(r.obstacles[b].min_clearance_m for r in reports) for b in range(len(names)))
         i_worst = min(range(len(reports)), key=lambda i: (reports[i].min_clearance_m, i))
-        failed = sum(not r.passed for r in reports)
-        ok = failed == 0 and all(c >= floor_m for c in clear)
-        rounds.append(Round(margins, len(reports), failed, clear, reports[i_worst], weathers[i_worst], ok))
+        blocking = [(w, why) for w, r in zip(weathers, reports) if (why := _blocking(current, w, r))]
+        failed = sum(1 for w, r in zip(weathers, reports) if _blocking(current, w, r) or r.min_clearance_m < floor_m)
+        ok = not blocking and all(c >= floor_m for c in clear)
+        miss = max((r.goal_miss_m for w, r in zip(weathers[1:], reports[1:])), default=0.0)
+        rounds.append(Round(margins, len(reports), failed, clear, reports[i_worst], weathers[i_worst], ok, miss))
         if not quiet:
             worst = reports[i_worst]
             print(f"{scenario.name}: validation round {k}: margins {_margins_text(names, margins)}; "
                   f"{len(reports)} flights (calm + {seeds} × {wind_m_s:g} m/s, {turbulence}), {failed} failed; "
-                  f"least clearance {worst.min_clearance_m:+.2f} m ({_describe(weathers[i_worst])})", file=sys.stderr)
+                  f"least clearance {worst.min_clearance_m:+.2f} m ({_describe(weathers[i_worst])}); worst goal "
+                  f"miss in wind {miss:.1f} m", file=sys.stderr)
         if ok:
             return SafeResult(current, traj, mission, tuple(rounds))
         grow = {b: margins[b] + _step_up(floor_m - c) for b, c in enumerate(clear) if c < floor_m}
         if not grow:
-            bad = next((w, r) for w, r in zip(weathers, reports) if not r.passed)
+            w, why = blocking[0]
             raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: the flight in "
-                                   f"{_describe(bad[0])} fails ({bad[1].failures[0]}), and no box margin cures that")
+                                   f"{_describe(w)} fails ({why}), and no box margin cures that")
         current = current.with_margins(grow)
     last = rounds[-1]
     raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights in {max_rounds} rounds: the "
                            f"last (margins {_margins_text(names, last.margins_m)}) kept "
                            f"{last.worst.min_clearance_m:+.2f} m ({_describe(last.worst_weather)}; floor "
                            f"{floor_m:g} m), {last.failed} of {last.flights} flights failed")
+
+
+def _blocking(scenario: Scenario, weather: Weather, r: ValidationReport) -> str | None:
+    """Why flight ``r`` fails its validation apart from the clearance floor (None: it does not).  The calm flight
+    answers for the whole verdict; a flight in wind or turbulence for the ground, the floor and reaching the goal."""
+    if weather.wind_m_s == 0 and weather.turbulence == "none":
+        others = [f for f in r.failures if not f.startswith(ENTERS)]   # box entries are the floor's business
+        return others[0] if others else None
+    floor = scenario.planner.floor_z_m or 0.0
+    if r.min_height_m < max(0.0, floor):
+        return f"the flown track goes down to {r.min_height_m:.2f} m, below the {'floor' if floor > 0 else 'ground'}"
+    if r.end_reason != "goal":
+        return next((f for f in r.failures if "did not reach" in f), f"the flight ended: {r.end_reason}")
+    return None
 
 
 def _step_up(excursion_m: float) -> float:

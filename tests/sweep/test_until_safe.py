@@ -3,11 +3,17 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import pytest
 
 from mavplan.cli import main
-from mavplan.sweep.until_safe import validation_weathers
+from mavplan.core.scenario import load_scenario
+from mavplan.mission.build import build_mission
+from mavplan.plan.solve import plan
+from mavplan.sweep.draws import Weather
+from mavplan.sweep.until_safe import _blocking, validation_weathers
+from mavplan.validate import ENTERS, fly_and_judge
 
 pytestmark = [pytest.mark.slow, pytest.mark.sim]
 # A straight 400 m leg passing 3 m beside a tower: it flies by with about 2.7 m to spare, under the 3 m floor
@@ -90,3 +96,24 @@ def test_bad_validate_options(side_box, capsys, extra, message):
     err = capsys.readouterr().err
     assert message in err.splitlines()[-1]
     assert list(out.iterdir()) == []
+
+
+def test_wind_flights_are_judged_for_what_a_margin_cures(side_box):
+    """The calm flight answers for the whole verdict; a flight in wind for the ground and reaching the goal, and
+    its goal miss is reported, not failed (no margin cures it)."""
+    path, _ = side_box
+    scenario = load_scenario(path)
+    flown = fly_and_judge(scenario, build_mission(scenario, plan(scenario, time_limit_s=20, quiet=True)))
+    assert flown.passed
+    calm, windy = Weather(0.0, 0.0, "none", 0), Weather(5.0, 90.0, "moderate", 3)
+    missed = replace(flown, passed=False, goal_miss_m=4.3,
+                     failures=("the flown track misses the goal by 4.3 m, more than the 2 m safety margin",))
+    assert _blocking(scenario, calm, missed).startswith("the flown track misses the goal")
+    assert _blocking(scenario, windy, missed) is None
+    entered = replace(flown, passed=False, failures=(f"{ENTERS}tower (0.40 m deep at t = 11.00 s; entered at …)",))
+    assert _blocking(scenario, calm, entered) is None      # the clearance floor grows the margin for it
+    low = replace(flown, passed=False, min_height_m=-0.3, failures=("the flown track goes below the ground …",))
+    assert "below the ground" in _blocking(scenario, windy, low)
+    lost = replace(flown, passed=False, end_reason="timeout",
+                   failures=("the flight did not reach the goal's waypoint (timeout after 60.0 s; …)",))
+    assert "did not reach" in _blocking(scenario, windy, lost)
