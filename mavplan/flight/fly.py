@@ -127,7 +127,10 @@ def fly_mission(scenario: Scenario, mission: mi.Mission,
     ``params``: ArduPlane parameters (``NAME, value`` pairs); default ``mission.params``; names not given
     keep ArduPlane's defaults (``ArduPlaneParams``).  ``wind_m_s`` blows *from* ``wind_from_deg``
     (degrees clockwise from north); the start velocity is the ground velocity, so the aircraft is trimmed
-    at the airspeed ``v_start - wind``.  ``turbulence``: none, light, moderate or severe (seeded Dryden).
+    at the airspeed ``v_start - wind``, held within AIRSPEED_MIN..MAX (and the envelope's ``airspeed_min_m_s``)
+    as the autopilot holds it: in wind the flight starts in the air-relative direction of ``v_start - wind`` at
+    that airspeed, over the ground at that plus the wind.  ``turbulence``: none, light, moderate or severe
+    (seeded Dryden).
     Raises ``EnvelopeError`` when the start state cannot be trimmed, ``InputError`` for a bad mission/option.
     """
     if turbulence not in TURBULENCE_LEVELS:
@@ -147,6 +150,16 @@ def fly_mission(scenario: Scenario, mission: mi.Mission,
     wfrom = math.radians(wind_from_deg)
     wind = np.array([-wind_m_s * math.sin(wfrom), -wind_m_s * math.cos(wfrom), 0.0])  # ENU, where it blows to
     v_air = v_start - wind
+    if wind_m_s > 0:
+        # The scenario's start velocity is over the ground in still air.  In wind the autopilot holds its airspeed
+        # within AIRSPEED_MIN..MAX, not the ground speed: a tailwind would otherwise start a 13.7 m/s start at 8.7
+        # m/s airspeed, below the stall.  The aircraft keeps the start's air-relative direction at that speed.
+        speed = float(np.linalg.norm(v_air))
+        floor = max(p.airspeed_min_m_s, scenario.vehicle.airspeed_min_m_s or 0.0)
+        held = min(max(speed, floor), max(p.airspeed_max_m_s, floor))
+        if speed > 1e-6 and held != speed:
+            v_air = v_air * (held / speed)
+        v_start = v_air + wind   # the ground velocity the flight starts with
     vtas = float(np.linalg.norm(v_air))
     gamma = math.degrees(math.atan2(v_air[2], float(np.hypot(v_air[0], v_air[1]))))
     heading = math.degrees(math.atan2(v_air[0], v_air[1])) % 360.0
@@ -165,8 +178,8 @@ def fly_mission(scenario: Scenario, mission: mi.Mission,
             limit = max_climb_angle_deg(vtas)
             if math.isfinite(limit):
                 climb = f"; its steepest climb at that airspeed is {limit:.0f}°"
-        raise EnvelopeError(f"{scenario.source}: start velocity {np.round(v_start, 2).tolist()} m/s is outside the "
-                            f"flight envelope: {exc}{climb}") from None
+        raise EnvelopeError(f"{scenario.source}: start velocity {np.round(scenario.start_vel_m_s, 2).tolist()} m/s is "
+                            f"outside the flight envelope: {exc}{climb}") from None
     if wind_m_s > 0:
         # Trim and run_ic reset the wind (and ic/vw-* does not hold): restart at the trimmed attitude with
         # the scenario's *ground* velocity, then put the wind in; the air velocity is then the trimmed one.

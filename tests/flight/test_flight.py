@@ -113,6 +113,17 @@ def test_start_outside_the_envelope_is_an_envelope_error():
         fly_mission(sc, mission(sc, [(0, 0, 40), (0, 200, 40)]))
 
 
+def test_a_tailwind_start_flies_at_the_airspeed_the_autopilot_holds():
+    """13.6 m/s over the ground with a 5 m/s tailwind is 8.6 m/s through the air, below the stall: ArduPlane holds
+    AIRSPEED_MIN (12 here), so the flight starts at 12 m/s airspeed, 17 m/s over the ground, instead of failing."""
+    sc = scenario(vel=(0.0, 13.6, 0.0))
+    m = mission(sc, [(0, 0, 40), (0, 200, 40), (0, 400, 40)], params=TUNED + (("AIRSPEED_MIN", 12.0),))
+    log = fly_mission(sc, m, wind_m_s=5.0, wind_from_deg=180.0)   # from the south: blows north, behind it
+    assert log.airspeed_m_s[0] == pytest.approx(12.0, abs=0.05)
+    assert float(np.min(log.airspeed_m_s)) > 9.5
+    assert log.vel_m_s[0][1] == pytest.approx(17.0, abs=0.1)
+
+
 @pytest.mark.slow
 def test_turbulence_is_seeded():
     sc = scenario()
