@@ -14,6 +14,8 @@ import numpy as np
 from mavplan.core.aircraft import G_M_S2
 from mavplan.core.scenario import Scenario
 from mavplan.mission.options import EndBehaviour
+from mavplan.mission.turns import (ROLL_OVERSHOOT_DEG, TURN_EFFICIENCY, VERDICT_ACC_TOLERANCE, a_xy_max_m_s2,
+                                   axis_roll_deg, envelope_roll_limit_deg)
 from mavplan.mission.waypoints import Selection
 
 L1_DAMPING = 0.75
@@ -29,6 +31,10 @@ ENVELOPE_PITCH_HEADROOM_DEG = 5.0
 TECS_PITCH_MAX's own headroom, and room to catch up)."""
 TECS_VERT_ACC_RANGE_M_S2 = (1.0, 10.0)
 """TECS_VERT_ACC's documented range (AP_TECS.cpp)."""
+ENVELOPE_TECS_TIME_CONST_S = 3.0
+"""TECS_TIME_CONST of a mission held to an envelope: the lower end of its documented 3-10 s (AP_TECS.cpp).  A climb
+TECS fell behind ends in an overshoot the idle glide (~0.3-0.5 m/s at the slow end) bleeds off slowly: paper-2-fw
+reached its goal 2.06 m high at the default 5 s, 1.2-1.6 m at 3-4 s (``bench/flyable_flight.py``)."""
 
 
 def _round_up(x: float, step: float) -> float:
@@ -63,7 +69,8 @@ def ardupilot_params(scenario: Scenario, sel: Selection, wp_radius_m: int, loite
     speed, WP_RADIUS 5, NAVL1_PERIOD 6, TECS_HDEM_TCONST 0.5, TECS_SPDWEIGHT 0.5 stayed 2.3 m clear.
     The rules below reproduce those values for 1 s waypoint spacing and scale them with the plan:
 
-    * AIRSPEED_CRUISE: mean planned speed (TECS holds it; the plan has no wind).
+    * AIRSPEED_CRUISE: mean planned speed (TECS holds it; the plan has no wind); with an envelope at most the
+      speed of the plan's tightest turn at ROLL_LIMIT_DEG (``Selection.cruise_m_s``).
     * AIRSPEED_MAX: at least the fastest planned speed, so ArduPlane does not clamp the cruise speed.
     * WP_RADIUS: the median fitted acceptance radius (it also caps the L1 turn anticipation, so corners
       are not cut).
@@ -116,28 +123,17 @@ def ardupilot_params(scenario: Scenario, sel: Selection, wp_radius_m: int, loite
     return tuple(params)
 
 
-def _a_xy_max_m_s2(scenario: Scenario) -> float:
-    """The largest horizontal acceleration the plan may use: the per-axis a_max box's |a_xy|, within
-    g·tan(bank_max)."""
-    ax, ay = scenario.vehicle.a_max_m_s2[0], scenario.vehicle.a_max_m_s2[1]
-    a_xy = math.hypot(ax, ay)
-    turn = scenario.vehicle.turn_accel_max_m_s2
-    return a_xy if turn is None else min(a_xy, turn)
-
-
 def _held_to_envelope(scenario: Scenario, params: list[tuple[str, float]], speed_m_s: np.ndarray
                       ) -> list[tuple[str, float]]:
     """The parameters that hold ArduPlane to the envelope the plan assumed (``[vehicle]`` envelope keys, a_max).
 
     Replaces the plan-scaled AIRSPEED_MAX / TECS_CLMB_MAX / TECS_SINK_MAX and adds AIRSPEED_MIN,
-    STALL_PREVENTION, ROLL_LIMIT_DEG, TECS_VERT_ACC and the pitch limits; ``param_notes`` gives each rule.
+    STALL_PREVENTION, ROLL_LIMIT_DEG, TECS_VERT_ACC, TECS_TIME_CONST and the pitch limits; ``param_notes`` gives each
+    rule.
     """
     v = scenario.vehicle
     p = dict(params)
-    roll = math.degrees(math.atan(_a_xy_max_m_s2(scenario) / G_M_S2))
-    if v.bank_max_deg is not None:
-        roll = min(roll, v.bank_max_deg)
-    roll_deg = float(max(math.floor(roll + 1e-9), 5))
+    roll_deg = envelope_roll_limit_deg(scenario)
     # STALL_PREVENTION caps the bank at acos((AIRSPEED_MIN / V)^2): ROLL_LIMIT_DEG must stay allowed at the
     # slowest planned speed, so AIRSPEED_MIN <= V_lo * sqrt(cos(ROLL_LIMIT_DEG))
     # the slowest planned speed: the envelope's airspeed_min, which the plan keeps to (else the 1st percentile
@@ -157,6 +153,7 @@ def _held_to_envelope(scenario: Scenario, params: list[tuple[str, float]], speed
         p["TECS_SINK_MAX"] = math.floor(v.sink_rate_max_m_s * 10) / 10
     lo, hi = TECS_VERT_ACC_RANGE_M_S2
     p["TECS_VERT_ACC"] = min(max(math.floor(float(v.a_max_m_s2[2]) * 10) / 10, lo), hi)
+    p["TECS_TIME_CONST"] = ENVELOPE_TECS_TIME_CONST_S
     v_slow = v.airspeed_min_m_s if v.airspeed_min_m_s is not None else as_min
     climb_deg = math.degrees(math.atan2(p["TECS_CLMB_MAX"], v_slow))
     sink_deg = math.degrees(math.atan2(p["TECS_SINK_MAX"], v_slow))
@@ -182,7 +179,7 @@ def _envelope_notes(p: dict[str, float], scenario: Scenario) -> tuple[str, ...]:
     v = scenario.vehicle
     if not v.has_envelope or "ROLL_LIMIT_DEG" not in p:
         return ()
-    a_xy = _a_xy_max_m_s2(scenario)
+    a_xy = a_xy_max_m_s2(scenario)
     ax, ay, az = v.a_max_m_s2
     env = lambda x, unit: "-" if x is None else f"{x:g} {unit}"  # noqa: E731
     rules = {
@@ -191,14 +188,22 @@ def _envelope_notes(p: dict[str, float], scenario: Scenario) -> tuple[str, ...]:
                         "acos((AIRSPEED_MIN/V)^2) (never below 25 deg), so the limit bank stays allowed",
         "STALL_PREVENTION": "the bank limit of AIRSPEED_MIN above holds, as the flight emulation assumes",
         "AIRSPEED_MAX": f"the envelope's airspeed_max {env(v.airspeed_max_m_s, 'm/s')} (at least AIRSPEED_CRUISE)",
-        "AIRSPEED_CRUISE": "the mean planned speed, within AIRSPEED_MIN..AIRSPEED_MAX",
+        "AIRSPEED_CRUISE": "the mean planned speed, at most the speed at which the plan's tightest turn is flown "
+                           f"at ROLL_LIMIT_DEG (sqrt({TURN_EFFICIENCY:g} g tan(ROLL_LIMIT_DEG) / curvature), at least "
+                           "airspeed_min; ArduPlane flies one airspeed), within AIRSPEED_MIN..AIRSPEED_MAX",
         "ROLL_LIMIT_DEG": f"min(bank_max {env(v.bank_max_deg, 'deg')}, atan(|a_max_xy| {a_xy:.2f} m/s^2 / g) = "
-                          f"{math.degrees(math.atan(a_xy / G_M_S2)):.1f} deg) from a_max ({ax:g}, {ay:g}), "
+                          f"{math.degrees(math.atan(a_xy / G_M_S2)):.1f} deg, the bank whose turn along an axis flies "
+                          f"at most {VERDICT_ACC_TOLERANCE:g} x min(a_max_x, a_max_y) = "
+                          f"{axis_roll_deg(scenario):.1f} deg (atan(1.25 a / ({TURN_EFFICIENCY:g} g)) - "
+                          f"{ROLL_OVERSHOOT_DEG:g} deg overshoot, both measured)) from a_max ({ax:g}, {ay:g}), "
                           "whole degrees down",
         "TECS_CLMB_MAX": f"the envelope's climb_rate_max {env(v.climb_rate_max_m_s, 'm/s')}",
         "TECS_SINK_MAX": f"the envelope's sink_rate_max {env(v.sink_rate_max_m_s, 'm/s')}",
         "TECS_VERT_ACC": f"a_max_z {az:g} m/s^2, within the documented 1-10 m/s^2 (TECS limits the pitch demand's "
                          "rate to TECS_VERT_ACC / TAS)",
+        "TECS_TIME_CONST": "the lower end of the documented 3-10 s (default 5): the height error after a climb "
+                           "TECS fell behind is corrected before the goal (paper-2-fw: 2.06 m high at 5 s, "
+                           "1.2 m at 3 s)",
         "PTCH_LIM_MAX_DEG": f"atan(TECS_CLMB_MAX / airspeed_min) + {ENVELOPE_PITCH_HEADROOM_DEG:g} deg, at least "
                             "TECS_PITCH_MAX",
         "PTCH_LIM_MIN_DEG": f"-(atan(TECS_SINK_MAX / airspeed_min) + {ENVELOPE_PITCH_HEADROOM_DEG:g} deg)",

@@ -5,7 +5,8 @@ between waypoints.  ``select_waypoints`` keeps a subset of the samples such that
 
 * stays outside every inflated box (``mavplan.core.geometry.segment_intersects_box``, the exact test),
 * deviates from the planned trajectory by at most ``tolerance_m`` (default: the safety margin),
-* spans at most ``spacing_s`` of planned time (default 1 s: measured in ArduPlane SITL to track best),
+* spans at most ``spacing_s`` of planned time (default 1 s: measured in ArduPlane SITL to track best), and
+  at most ``ENVELOPE_SPACING_S`` (0.5 s) when the scenario holds the aircraft to a fixed-wing envelope,
 
 and ends exactly at the goal.  Among the subsets with the fewest waypoints it takes the one whose
 shortest leg is longest (even spacing).  Anything that cannot be made safe raises ``UnsafePlanError``.
@@ -13,6 +14,7 @@ shortest leg is longest (even spacing).  Anything that cannot be made safe raise
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,7 +23,15 @@ from mavplan.core.scenario import Box, Scenario
 from mavplan.core.trajectory import Trajectory
 from mavplan.errors import InputError, UnsafePlanError
 from mavplan.mission.legs import box_label, grown_pieces, leg_hit, point_segment_distances, solid_hit
-from mavplan.mission.turns import turn_lead_m, unflyable_turns
+from mavplan.mission.turns import envelope_roll_limit_deg, turn_lead_m, turn_speed_m_s, unflyable_turns
+
+
+ENVELOPE_SPACING_S = 0.5
+"""The longest leg (planned time) of a mission whose scenario has a fixed-wing envelope.  Below 20 m, and for
+height changes under GLIDE_SLOPE_MIN, ArduPlane's height target jumps by a leg's climb at each waypoint
+(``Plane::setup_glide_slope``), and L1's heading error jumps by the turn there: at 1 s legs TECS pitched by
+±1 m/s² at the waypoint rate, the lift's ripple put ±0.4 m/s² on a held turn, and the flown p99 read 2.5-2.9 m/s²
+on one axis against 2.5 (``bench/flyable_flight.py``).  Half-second legs halve both steps (p99 2.3-2.5)."""
 
 
 @dataclass(frozen=True)
@@ -31,6 +41,7 @@ class Selection:
     ``path_m`` (P, 3): the planned polyline (start, samples up to arrival, exactly the goal); ``t_s`` (P,)
     its times.  ``index`` (K,): chosen rows of ``path_m``, first 0, last P-1; ``points_m`` (K, 3) those rows.
     ``deviation_m`` (K-1,): bound on each leg's distance from the continuous planned trajectory.
+    ``cruise_cap_m_s``: the most the one cruise speed may be (``cruise_m_s``; inf: no cap).
     """
 
     path_m: np.ndarray
@@ -38,6 +49,7 @@ class Selection:
     index: np.ndarray
     points_m: np.ndarray
     deviation_m: np.ndarray
+    cruise_cap_m_s: float = math.inf
 
     def __post_init__(self) -> None:
         for name in ("path_m", "t_s", "index", "points_m", "deviation_m"):  # read-only copies
@@ -48,9 +60,10 @@ class Selection:
 
     @property
     def cruise_m_s(self) -> float:
-        """The mean planned speed along ``path_m`` (0.1 m/s): the one cruise speed of the mission
-        (its DO_CHANGE_SPEED and AIRSPEED_CRUISE)."""
-        return round(float(np.mean(np.linalg.norm(np.diff(self.path_m, axis=0), axis=1) / np.diff(self.t_s))), 1)
+        """The mean planned speed along ``path_m``, at most ``cruise_cap_m_s`` (0.1 m/s): the one cruise speed of
+        the mission (its DO_CHANGE_SPEED and AIRSPEED_CRUISE)."""
+        mean = float(np.mean(np.linalg.norm(np.diff(self.path_m, axis=0), axis=1) / np.diff(self.t_s)))
+        return round(min(mean, self.cruise_cap_m_s), 1)
 
 
 def planned_path(scenario: Scenario, traj: Trajectory) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -141,7 +154,8 @@ def select_waypoints(scenario: Scenario, traj: Trajectory, tolerance_m: float | 
                      spacing_s: float | None = 1.0) -> Selection:
     """Choose the waypoints (see the module docstring for the rule); raises ``UnsafePlanError``.
 
-    A leg i→j is allowed when it enters no inflated box, ``t_j - t_i ≤ spacing_s`` (no limit for None/0),
+    A leg i→j is allowed when it enters no inflated box, ``t_j - t_i ≤ spacing_s`` (no limit for None/0; at
+    most ``ENVELOPE_SPACING_S`` when the scenario has a fixed-wing envelope),
     and its deviation bound ≤ ``tolerance_m``.  The bound is the largest distance of the path points between
     i and j from the leg plus the largest ``err_m`` of the pieces between them (see ``planned_path``: the
     continuous trajectory stays that close to its polyline, and by convexity the polyline stays within its
@@ -151,6 +165,8 @@ def select_waypoints(scenario: Scenario, traj: Trajectory, tolerance_m: float | 
     path, t, err = planned_path(scenario, traj)
     tol = scenario.planner.safety_margin_m if tolerance_m is None else float(tolerance_m)
     spacing = None if not spacing_s else float(spacing_s)
+    if spacing is not None and scenario.vehicle.has_envelope:
+        spacing = min(spacing, ENVELOPE_SPACING_S)
     boxes = scenario.inflated_obstacles
     pieces = grown_pieces(scenario)
     n = len(path)
@@ -192,7 +208,19 @@ def select_waypoints(scenario: Scenario, traj: Trajectory, tolerance_m: float | 
             break  # no chain avoids it: keep the last one (the validator shows what is flown)
         allowed, index = trial, candidate
     devs = np.array([next(d for j, _, d in allowed[i] if j == k) for i, k in zip(index[:-1], index[1:])])
-    return Selection(path_m=path, t_s=t, index=index, points_m=path[index], deviation_m=devs)
+    return Selection(path_m=path, t_s=t, index=index, points_m=path[index], deviation_m=devs,
+                     cruise_cap_m_s=cruise_cap_m_s(scenario, traj))
+
+
+def cruise_cap_m_s(scenario: Scenario, traj: Trajectory) -> float:
+    """The most a fixed-wing's one cruise speed may be (inf without an envelope): the speed at which the plan's
+    tightest turn is flown at the mission's ROLL_LIMIT_DEG (``turn_speed_m_s``), at least the envelope's
+    airspeed_min (the plan flies no slower)."""
+    v = scenario.vehicle
+    if not v.has_envelope:
+        return math.inf
+    cap = turn_speed_m_s(traj, envelope_roll_limit_deg(scenario))
+    return max(cap, v.airspeed_min_m_s) if v.airspeed_min_m_s is not None else cap
 
 def _fewest_legs(allowed: list[list[tuple[int, float, float]]], n: int) -> np.ndarray:
     """Rows (K,) of the chain 0 → n-1 with the fewest allowed legs, then the longest shortest leg."""

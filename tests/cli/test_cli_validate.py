@@ -221,7 +221,7 @@ def test_an_envelope_scenario_says_where_its_plan_is_not_flyable_as_planned(tmp_
     (tmp_path / "no-along.toml").write_text(text.replace('aircraft = "mpuav"', envelope, 1))
     rc = main(["validate", str(tmp_path / "no-along.toml"), "--time-limit", "20"])
     out, err = capsys.readouterr()
-    assert "mavplan: note: flyability:" in err and "ROLL_LIMIT_DEG allows 2.8" in err
+    assert "mavplan: note: flyability:" in err and "ROLL_LIMIT_DEG allows 2.6" in err
     assert "enters" not in out and "leaves the envelope" not in out
     assert rc == (0 if "PASS" in out.splitlines()[0] else 8)
     rc = main(["validate", str(MISSIONS / "paper-2-fw.toml"), "--time-limit", "20"])

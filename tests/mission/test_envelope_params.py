@@ -12,11 +12,12 @@ from mavplan.core.aircraft import G_M_S2
 from mavplan.flight.params import ArduPlaneParams, params_from
 from mavplan.io.parm import read_params, write_params
 from mavplan.mission.build import build_mission, param_notes
+from mavplan.mission.turns import TURN_EFFICIENCY
 
 from synthetic_mission import integrate, swerve
 
 HELD = ("AIRSPEED_MIN", "AIRSPEED_MAX", "AIRSPEED_CRUISE", "ROLL_LIMIT_DEG", "TECS_CLMB_MAX", "TECS_SINK_MAX",
-        "TECS_VERT_ACC", "PTCH_LIM_MAX_DEG", "PTCH_LIM_MIN_DEG", "STALL_PREVENTION")
+        "TECS_VERT_ACC", "TECS_TIME_CONST", "PTCH_LIM_MAX_DEG", "PTCH_LIM_MIN_DEG", "STALL_PREVENTION")
 
 
 def _enveloped(a_max=(2.0, 2.0, 2.0), bank_deg=30.0, climb=4.0, sink=3.5, v_min=12.0, v_max=22.0, speed=15.0):
@@ -36,7 +37,10 @@ def test_each_limit_is_derived_from_the_envelope_and_a_max(a_max, bank_deg):
     p = dict(build_mission(scenario, traj).params)
     assert set(HELD) <= set(p)
     v = scenario.vehicle
-    bank_allowed = min(bank_deg, math.degrees(math.atan(math.hypot(a_max[0], a_max[1]) / G_M_S2)))
+    # a turn held at the limit along an axis flies TURN_EFFICIENCY x g·tan(bank), all of it on the other axis: the
+    # bank stays where that is within the verdict's 1.25 x the smaller horizontal a_max (less the roll's overshoot)
+    along_axis = math.degrees(math.atan(1.25 * min(a_max[0], a_max[1]) / (TURN_EFFICIENCY * G_M_S2))) - 0.7
+    bank_allowed = min(bank_deg, math.degrees(math.atan(math.hypot(a_max[0], a_max[1]) / G_M_S2)), along_axis)
     assert bank_allowed - 1.0 < p["ROLL_LIMIT_DEG"] <= bank_allowed
     # with STALL_PREVENTION ArduPlane caps the bank at acos((AIRSPEED_MIN / V)^2): the limit stays allowed at the
     # slowest speed the plan may fly
