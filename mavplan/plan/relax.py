@@ -1,5 +1,10 @@
 """The node LPs of the search: the planning problem without the obstacles, over one axis or the coupled x/y.
 
+``AxisLP`` is the LP of one axis alone (no envelope couples it): its columns are the accelerations only
+(a+_j, a−_j), positions and velocities are their sums, and of the per-step rows it holds only those the node
+makes binding (the arrival step, the faces chosen) plus the ones a solution was found to break; see its
+docstring.  It is the same LP as ``NodeLP`` over that axis, solved ~5x faster at N = 400.
+
 Without the obstacles the objective Σ|a| separates by axis; with a horizontal speed or bank limit x and y share
 rows and are one LP, z stays its own.  ``NodeLP`` holds such an LP for ``axes`` in a HiGHS instance that is
 re-solved warm as the search changes the per-step position bounds (the goal at the arrival step, faces chosen)
@@ -19,6 +24,10 @@ from mavplan.plan import envelope as env
 from mavplan.plan.bounds import StepBounds, initial_state
 from mavplan.plan.layout import AxesLayout, Rows
 from mavplan.plan.model import arc_cut_rows, dynamics_rows, new_highs
+
+LAZY_TOL = 1e-7
+"""A position or velocity bound of ``AxisLP`` broken by more than this (HiGHS's primal feasibility tolerance)
+becomes a row of its LP."""
 
 
 class NodeLP:
@@ -131,13 +140,130 @@ class NodeLP:
             self._add_polygon_cuts(cuts)
 
     def _run(self):  # noqa: ANN202
-        for _attempt in range(2):
-            self.h.run()
-            st = self.h.getModelStatus()
-            if st == highspy.HighsModelStatus.kOptimal:
-                x = np.asarray(self.h.getSolution().col_value, float)
-                return float(self.h.getInfo().objective_function_value), x
-            if st == highspy.HighsModelStatus.kInfeasible:  # the simplex proves it with a dual ray
-                return None
-            self.h.clearSolver()  # numerical trouble: retry from scratch
-        return 0.0, None
+        return _solve(self.h)
+
+
+class AxisLP:
+    """The node LP of one axis i, in the accelerations only: min Σ (a+_j + a−_j) with 0 ≤ a± ≤ a_max_i, and
+    per step k = 1..N the position p_k = p_0 + k·dt·v_0 + dt²·Σ_{j<k} (k − j − ½)·(a+_j − a−_j) within the
+    node's bounds, the velocity v_k = v_0 + dt·Σ_{j<k} (a+_j − a−_j) within the base bounds, the z arc cuts.
+
+    Only some of the per-step rows are in HiGHS's model: the steps whose bounds the node tightened beyond the
+    base bounds (the arrival step, the faces branched on), and any row a solution broke (added, then solved
+    again).  The solution returned keeps every row, and it is optimal for a relaxation of the LP (a subset of its
+    rows), so it is optimal for the LP; "infeasible" from the subset is infeasible for the whole.  Rows of steps
+    the node no longer tightens are deleted (a dense row costs every iteration); velocity rows stay.
+    ``relax`` answers like ``NodeLP.relax``, the solution in ``lay``'s columns (p, v, a+, a−).
+    """
+
+    def __init__(self, scenario: Scenario, axis: int, bounds: StepBounds,
+                 arc_cuts: frozenset[tuple[int, float, int]] = frozenset()) -> None:
+        pl = scenario.planner
+        n, dt = pl.n_steps, pl.dt_s
+        self.n, self.dt, self.axis = n, dt, axis
+        self.axes = (axis,)
+        self.lay = AxesLayout(n, self.axes)
+        p0, v0 = initial_state(scenario)
+        self.v0 = float(v0[axis])
+        self.cp = float(p0[axis]) + dt * self.v0 * np.arange(n + 1)  # (N+1,) the position at zero acceleration
+        self.base_lo = np.asarray(bounds.pos_lo_m[:, axis], float)
+        self.base_hi = np.asarray(bounds.pos_hi_m[:, axis], float)
+        self.dv_lo = np.asarray(bounds.vel_lo_m_s[:, axis], float) - self.v0
+        self.dv_hi = np.asarray(bounds.vel_hi_m_s[:, axis], float) - self.v0
+        h = new_highs()
+        h.setOptionValue("threads", 1)
+        h.setOptionValue("presolve", "off")
+        a_max = float(env.limits(scenario).acc_max_m_s2[axis])
+        h.addVars(2 * n, np.zeros(2 * n), np.full(2 * n, a_max))
+        h.changeColsCost(2 * n, np.arange(2 * n, dtype=np.int32), np.ones(2 * n))
+        self.h = h
+        self.keys: list[tuple[str, int]] = []  # per row of the model: ("p", k), ("v", k) or ("arc", index)
+        if axis == 2:
+            for c, (k, t, sign) in enumerate(sorted(arc_cuts)):
+                bound = pl.floor_z_m if sign > 0 else pl.ceiling_z_m
+                if bound is None or k >= n:
+                    continue
+                coef = self._pos_coef(k) + t * self._vel_coef(k)
+                coef[k] += 0.5 * t * t
+                off = self.cp[k] + t * self.v0
+                self._add(("arc", c), coef, bound - off if sign > 0 else -highspy.kHighsInf,
+                          bound - off if sign < 0 else highspy.kHighsInf)
+
+    def _pos_coef(self, k: int) -> np.ndarray:
+        """p_k − cp_k as coefficients of a_0..a_{N−1} (N,)."""
+        j = np.arange(self.n)
+        return np.where(j < k, self.dt * self.dt * (k - j - 0.5), 0.0)
+
+    def _vel_coef(self, k: int) -> np.ndarray:
+        return np.where(np.arange(self.n) < k, self.dt, 0.0)
+
+    def _add(self, key: tuple[str, int], coef: np.ndarray, lo: float, hi: float) -> None:
+        idx = np.nonzero(coef)[0].astype(np.int32)
+        vals = coef[idx]
+        self.h.addRow(lo, hi, 2 * len(idx), np.concatenate([idx, idx + self.n]), np.concatenate([vals, -vals]))
+        self.keys.append(key)
+
+    def _states(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(p − cp (N+1,), v − v_0 (N+1,)) of accelerations a (N,)."""
+        dv = np.zeros(self.n + 1)
+        np.cumsum(a, out=dv[1:])
+        dv *= self.dt
+        dp = np.zeros(self.n + 1)
+        np.cumsum(self.dt * dv[:-1] + 0.5 * self.dt * self.dt * a, out=dp[1:])
+        return dp, dv
+
+    def relax(self, lo: np.ndarray, hi: np.ndarray, sectors: tuple = ()):  # noqa: ANN201
+        """Least cost within position bounds lo, hi (N+1,) or (N+1, 1): (cost, solution x (n_cols,)), None when
+        infeasible, (0, None) when HiGHS could not decide (as ``NodeLP.relax``; ``sectors`` must be empty)."""
+        assert not sectors, "AxisLP has no heading sectors"
+        inf = highspy.kHighsInf
+        lo = np.asarray(lo, float).reshape(-1)
+        hi = np.maximum(np.asarray(hi, float).reshape(-1), lo)
+        if np.any(lo > hi + 1e-9) or not lo[0] - LAZY_TOL <= self.cp[0] <= hi[0] + LAZY_TOL:
+            return None
+        lo_r, hi_r = lo - self.cp, hi - self.cp
+        lo_r[lo < -1e29] = -inf
+        hi_r[hi > 1e29] = inf
+        tight = set((np.nonzero((lo[1:] > self.base_lo[1:] + 1e-9) | (hi[1:] < self.base_hi[1:] - 1e-9))[0] + 1).tolist())
+        keep = [key[0] != "p" or key[1] in tight for key in self.keys]
+        if not all(keep):
+            drop = np.asarray([r for r, kp in enumerate(keep) if not kp], np.int32)
+            self.h.deleteRows(len(drop), drop)
+            self.keys = [key for key, kp in zip(self.keys, keep) if kp]
+        have = {key[1] for key in self.keys if key[0] == "p"}
+        for k in sorted(tight - have):
+            self._add(("p", k), self._pos_coef(k), lo_r[k], hi_r[k])
+        rows = [(r, key[1]) for r, key in enumerate(self.keys) if key[0] == "p"]
+        if rows:
+            rs = np.asarray([r for r, _ in rows], np.int32)
+            ks = np.asarray([k for _, k in rows], int)
+            self.h.changeRowsBounds(len(rs), rs, lo_r[ks], hi_r[ks])
+        while True:
+            r = _solve(self.h)
+            if r is None or r[1] is None:
+                return r
+            x = r[1]
+            a = x[:self.n] - x[self.n:]
+            dp, dv = self._states(a)
+            bad_p = np.nonzero((dp < lo_r - LAZY_TOL) | (dp > hi_r + LAZY_TOL))[0]
+            bad_v = np.nonzero((dv < self.dv_lo - LAZY_TOL) | (dv > self.dv_hi + LAZY_TOL))[0]
+            if not bad_p.size and not bad_v.size:
+                return r[0], np.concatenate([self.cp + dp, self.v0 + dv, x])
+            for k in bad_p.tolist():
+                self._add(("p", k), self._pos_coef(k), lo_r[k], hi_r[k])
+            for k in bad_v.tolist():
+                self._add(("v", k), self._vel_coef(k), self.dv_lo[k], self.dv_hi[k])
+
+
+def _solve(h):  # noqa: ANN001, ANN202
+    """Run HiGHS warm: (cost, x) when optimal, None when infeasible, (0, None) when it cannot decide, even from
+    scratch."""
+    for _attempt in range(2):
+        h.run()
+        st = h.getModelStatus()
+        if st == highspy.HighsModelStatus.kOptimal:
+            return float(h.getInfo().objective_function_value), np.asarray(h.getSolution().col_value, float)
+        if st == highspy.HighsModelStatus.kInfeasible:  # the simplex proves it with a dual ray
+            return None
+        h.clearSolver()  # numerical trouble: retry from scratch
+    return 0.0, None

@@ -35,7 +35,7 @@ from mavplan.core.scenario import Scenario
 from mavplan.plan import envelope as env
 from mavplan.plan.bounds import box_bounds, force_faces, forward_bounds, initial_state, segment_face
 from mavplan.plan.layout import FACES
-from mavplan.plan.relax import NodeLP
+from mavplan.plan.relax import AxisLP, NodeLP
 
 TOL_M = 1e-6
 DIVE_EVERY = 25
@@ -151,7 +151,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
     base = forward_bounds(scenario).intersect(box_bounds(scenario))
     goal = np.asarray(scenario.goal_pos_m, float)
     lim = env.limits(scenario)
-    lps = [NodeLP(scenario, (i,), base, arc_cuts) for i in range(3)]
+    lps = [AxisLP(scenario, i, base, arc_cuts) for i in range(3)]
     xy_lp = NodeLP(scenario, (0, 1), base, arc_cuts) if lim.coupled else None
     round_lp = NodeLP(scenario, (0, 1), base, arc_cuts, neighbours=False) if lim.along else None
     boxes = scenario.inflated_obstacles
