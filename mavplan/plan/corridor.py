@@ -1,18 +1,20 @@
 """A plan inside an along-track acceleration limit, near a plan of the problem without it (sequential LPs).
 
 The exact search of ``mavplan.plan.search`` over the heading sectors of every step proves slowly when the
-along-track limit binds through a long turn.  ``polish`` takes instead a plan of the problem *without* the limit
-(which the search proves quickly, and whose lower bound is a lower bound of the problem with it) and solves the
-x/y LP again with every step's heading kept within ``HALF_RAD`` of the heading it had (a corridor), the
-accelerations within the along-track rows of that corridor (``mavplan.plan.envelope.along_rows``: never beyond
-either limit), the minimum speed as u·v ≥ r along that heading, the inner polygons, the arrival step and the
-box faces the plan was beyond; z keeps its profile.  The headings are moved to the new solution's and the LP
-solved again until its cost stops falling.  The result is a plan of the stated envelope, not a proof: its gap is
-to the bound proved without the limit.
+along-track limit binds through a long turn.  ``polish`` takes instead a plan without the per-step limit and
+solves the x/y LP again with every step's heading kept within a half-width θ of the heading it had (a corridor),
+the accelerations within the along-track rows of that corridor (``mavplan.plan.envelope.along_rows``: never beyond
+either limit; they give away |n·a|·sin θ), the minimum speed as u_j·v ≥ r for the sector centre u_j nearest
+that heading (so v stays outside the model's sector polygon), the inner polygons, the arrival step and the box
+faces the plan was beyond; z keeps its profile.  A homotopy moves the along-track limits from the plan's own to
+the vehicle's, then the corridor narrows (8° to 1°) while the cost falls.  The result keeps the limit exactly
+(d|v_xy|/dt at both ends of every step), but it is not a proof.
 
 ``search`` is the search the planner calls: without an along-track limit it is ``mavplan.plan.search.search``;
-with one, the problem without the limit is searched first (``CORRIDOR_SHARE`` of the time), its plan polished
-(until ``CORRIDOR_END``), and when no corridor LP has a solution the exact sector search gets the time left.
+with one, the problem without the limit is searched first (``FREE_SHARE`` of the time: its lower bound bounds
+every plan that keeps the minimum-speed polygon, with or without the limit), then ``_Scan`` polishes plans
+arriving at several steps and keeps the cheapest, with that bound; when no corridor LP has a solution the exact
+sector search gets the time left.
 """
 
 from __future__ import annotations
@@ -33,9 +35,12 @@ from mavplan.plan.model import dynamics_rows, new_highs
 from mavplan.plan.verify import along_track_m_s2
 
 HALF_RADS = (math.radians(8.0), math.radians(15.0))
-"""Half-widths of the heading corridor tried in turn (narrower: less of the along-track budget given away)."""
+"""Half-widths of the heading corridor of the homotopy, the wide one tried first."""
+NARROW_RADS = tuple(math.radians(d) for d in (8.0, 4.0, 2.0, 1.0))
+"""Half-widths of the corridor at the vehicle's limits, in turn (narrower: less of the along-track budget given
+away, |n·a|·sin θ: 0.20 m/s² at 4°, 0.05 at 1° for a 2.83 m/s² turn) ..."""
 ROUNDS = 6
-"""At most this many LPs in the narrow corridor at the end."""
+"""... each for at most this many LPs while the cost falls."""
 STAGES = 8
 """First step (1/STAGES of the way) of the homotopy from the given plan's along-track accelerations to the
 vehicle's limits; a step that leaves no solution is halved, down to ``MIN_STAGE``."""
@@ -89,50 +94,83 @@ def _face_bounds(scenario: Scenario, pos: np.ndarray, base: StepBounds, K: int,
     return lo, hi
 
 
-def _solve(scenario: Scenario, lim: env.Limits, base: StepBounds, lo: np.ndarray, hi: np.ndarray,
-           heading: np.ndarray, half: float) -> tuple[float, np.ndarray, np.ndarray] | None:
-    """The x/y LP in the corridor of ``heading`` (N+1,) rad: (cost, vel (N+1, 2), acc (N, 2)) or None."""
-    n, dt = scenario.planner.n_steps, scenario.planner.dt_s
-    lay = AxesLayout(n, (0, 1))
-    col_lo, col_hi = np.zeros(lay.n_cols), np.zeros(lay.n_cols)
-    for i in (0, 1):
-        for k in range(n + 1):
-            col_lo[lay.pos(k, i)], col_hi[lay.pos(k, i)] = lo[k, i], max(hi[k, i], lo[k, i])
-            col_lo[lay.vel(k, i)], col_hi[lay.vel(k, i)] = base.vel_lo_m_s[k, i], base.vel_hi_m_s[k, i]
-        for k in range(n):
-            col_hi[lay.acc_pos(k, i)] = col_hi[lay.acc_neg(k, i)] = lim.acc_max_m_s2[i]
-    cost = np.zeros(lay.n_cols)
-    for i in (0, 1):
-        for k in range(n):
-            cost[lay.acc_pos(k, i)] = cost[lay.acc_neg(k, i)] = 1.0
-    rows = Rows()
-    dynamics_rows(lay, rows, (0, 1), n, dt)
-    env.all_polygon_rows(lim, lay, rows, n)
-    env.along_rows(lim, lay, rows, 0, float(heading[0]), 0.0)
-    for k in range(1, n + 1):
-        th = float(heading[k])
-        u = (math.cos(th), math.sin(th))
-        cx, cy = lay.vel(k, 0), lay.vel(k, 1)
-        rows.add([cx, cy], [u[0], u[1]], lim.sector_radius_m_s, math.inf)
-        rows.add([cx, cy], [-math.sin(th - half), math.cos(th - half)], 0.0, math.inf)
-        rows.add([cx, cy], [math.sin(th + half), -math.cos(th + half)], 0.0, math.inf)
-        for kk in (k - 1, k):
-            if kk < n:
-                env.along_rows(lim, lay, rows, kk, th, half)
-    h = new_highs()
-    h.setOptionValue("threads", 1)
-    col_lo[col_lo < -1e29], col_hi[col_hi > 1e29] = -math.inf, math.inf
-    h.addVars(lay.n_cols, col_lo, col_hi)
-    h.changeColsCost(lay.n_cols, np.arange(lay.n_cols, dtype=np.int32), cost)
-    starts, idx, val = rows.csr_parts()
-    h.addRows(len(rows), np.asarray(rows.lo, float), np.asarray(rows.hi, float), len(idx), starts, idx, val)
-    h.run()
-    if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
-        return None
-    x = np.asarray(h.getSolution().col_value, float)
-    vel = np.stack([lay.unpack(x, i)[1] for i in (0, 1)], axis=1)
-    acc = np.stack([lay.unpack(x, i)[2] for i in (0, 1)], axis=1)
-    return float(h.getInfo().objective_function_value), vel, acc
+class _CorridorLP:
+    """The x/y LP of ``polish`` for one plan's box faces and arrival (position bounds ``lo``, ``hi`` (N+1, 2)): the
+    dynamics loaded once, the polygon rows as cuts (added when a solution breaks one, and kept), the corridor's
+    rows replaced at each ``solve``, which HiGHS starts from the basis of the last one."""
+
+    def __init__(self, scenario: Scenario, lim: env.Limits, base: StepBounds, lo: np.ndarray, hi: np.ndarray) -> None:
+        n = self.n = scenario.planner.n_steps
+        lay = self.lay = AxesLayout(n, (0, 1))
+        col_lo, col_hi = np.zeros(lay.n_cols), np.zeros(lay.n_cols)
+        cost = np.zeros(lay.n_cols)
+        for i in (0, 1):
+            for k in range(n + 1):
+                col_lo[lay.pos(k, i)], col_hi[lay.pos(k, i)] = lo[k, i], max(hi[k, i], lo[k, i])
+                col_lo[lay.vel(k, i)], col_hi[lay.vel(k, i)] = base.vel_lo_m_s[k, i], base.vel_hi_m_s[k, i]
+            for k in range(n):
+                col_hi[lay.acc_pos(k, i)] = col_hi[lay.acc_neg(k, i)] = lim.acc_max_m_s2[i]
+                cost[lay.acc_pos(k, i)] = cost[lay.acc_neg(k, i)] = 1.0
+        rows = Rows()
+        dynamics_rows(lay, rows, (0, 1), n, scenario.planner.dt_s)
+        h = self.h = new_highs()
+        h.setOptionValue("threads", 1)
+        col_lo[col_lo < -1e29], col_hi[col_hi > 1e29] = -math.inf, math.inf
+        h.addVars(lay.n_cols, col_lo, col_hi)
+        h.changeColsCost(lay.n_cols, np.arange(lay.n_cols, dtype=np.int32), cost)
+        self._add(rows)
+        self.n_base = h.getNumRow()
+        self.r = lim.sector_radius_m_s
+        self.lim = lim
+        self.polygons: set[tuple[str, int, int]] = set()  # polygon rows loaded (as cuts: those a solution broke)
+
+    def _add(self, rows: Rows) -> None:
+        starts, idx, val = rows.csr_parts()
+        self.h.addRows(len(rows), np.asarray(rows.lo, float), np.asarray(rows.hi, float), len(idx), starts, idx, val)
+
+    def solve(self, lim: env.Limits, heading: np.ndarray, half: float) -> tuple[float, np.ndarray, np.ndarray] | None:
+        """The LP in the corridor of ``heading`` (N+1,) rad and half-width ``half`` with the along-track limits of
+        ``lim``: (cost, vel (N+1, 2), acc (N, 2)) or None."""
+        n, lay, h = self.n, self.lay, self.h
+        extra = h.getNumRow() - self.n_base
+        if extra:
+            h.deleteRows(extra, np.arange(self.n_base, self.n_base + extra, dtype=np.int32))
+        rows = Rows()
+        env.along_rows(lim, lay, rows, 0, float(heading[0]), 0.0)
+        lo, hi = env.along_range(lim)
+        step = 2.0 * math.pi / env.SECTORS
+        for k in range(1, n + 1):
+            th = float(heading[k])
+            tc = step * round(th / step)  # the nearest sector centre (``env.sector_of``)
+            cx, cy = lay.vel(k, 0), lay.vel(k, 1)  # u_j·v ≥ r, u_j a sector centre: v outside the sector polygon
+            rows.add([cx, cy], [math.cos(tc), math.sin(tc)], self.r, math.inf)
+            env.cone_rows(lay, rows, k, th, half)
+            ws = env.along_directions(th, half).tolist()
+            for kk in (k - 1, k):  # as ``env.along_rows(lim, lay, rows, kk, th, half)``
+                if kk < n:
+                    cols = [lay.acc_pos(kk, 0), lay.acc_neg(kk, 0), lay.acc_pos(kk, 1), lay.acc_neg(kk, 1)]
+                    for wx, wy in ws:
+                        rows.add(cols, [wx, -wx, wy, -wy], lo, hi)
+        self._add(rows)
+        while True:
+            h.run()
+            if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+                h.clearSolver()  # an infeasible LP's basis is a poor start for the next
+                return None
+            x = np.asarray(h.getSolution().col_value, float)
+            vel = np.stack([lay.unpack(x, i)[1] for i in (0, 1)], axis=1)
+            acc = np.stack([lay.unpack(x, i)[2] for i in (0, 1)], axis=1)
+            cuts = [c for c in env.polygon_violations(self.lim, vel, acc) if c not in self.polygons]
+            if not cuts:
+                break
+            h.deleteRows(len(rows), np.arange(self.n_base, self.n_base + len(rows), dtype=np.int32))
+            poly = Rows()
+            env.polygon_rows(self.lim, lay, poly, cuts)
+            self._add(poly)
+            self.polygons.update(cuts)
+            self.n_base = h.getNumRow()
+            self._add(rows)
+        return float(h.getInfo().objective_function_value), vel, acc
 
 
 def polish(scenario: Scenario, acc: np.ndarray, K: int, base: StepBounds, deadline: float,
@@ -142,10 +180,11 @@ def polish(scenario: Scenario, acc: np.ndarray, K: int, base: StepBounds, deadli
 
     A homotopy: the along-track limits start where the given plan is (plus what the corridor rows give away)
     and move to the vehicle's in ``STAGES`` steps, each LP in the corridor of the previous solution's headings;
-    at the vehicle's limits the corridor narrows to ``HALF_RADS[0]`` while the cost falls."""
+    at the vehicle's limits the corridor narrows (``NARROW_RADS``) while the cost falls."""
     lim = env.limits(scenario)
     pos, vel = integrate(scenario, acc)
     lo, hi = _face_bounds(scenario, pos, base, K, segments)
+    lp = _CorridorLP(scenario, lim, base, lo, hi)
     heading = np.arctan2(vel[:, 1], vel[:, 0])
     ah = float(np.max(np.hypot(acc[:, 0], acc[:, 1]), initial=0.0))
     along = np.concatenate([[0.0], [float(np.dot(vel[k, :2], acc[k, :2]) / max(np.hypot(*vel[k, :2]), 1e-9))
@@ -163,7 +202,7 @@ def polish(scenario: Scenario, acc: np.ndarray, K: int, base: StepBounds, deadli
         for half in reversed(HALF_RADS):
             if time.monotonic() > deadline:
                 return None
-            r = _solve(scenario, stage_lim, base, lo, hi, heading, half)
+            r = lp.solve(stage_lim, heading, half)
             if r is not None:
                 break
         if r is None:
@@ -173,26 +212,35 @@ def polish(scenario: Scenario, acc: np.ndarray, K: int, base: StepBounds, deadli
             continue
         best, f, step = r, f_try, step * 1.5
         heading = np.arctan2(r[1][:, 1], r[1][:, 0])
-    for _ in range(ROUNDS):  # at the vehicle's limits: the narrow corridor while the cost falls
-        if time.monotonic() > deadline:
-            break
-        r = _solve(scenario, lim, base, lo, hi, heading, HALF_RADS[0])
-        if r is None or r[0] >= best[0] * (1 - 1e-4):
-            break
-        best = r
-        heading = np.arctan2(r[1][:, 1], r[1][:, 0])
+    for half in NARROW_RADS:  # at the vehicle's limits: narrower corridors while the cost falls
+        for _ in range(ROUNDS):
+            if time.monotonic() > deadline:
+                break
+            r = lp.solve(lim, heading, half)
+            if r is None or r[0] >= best[0] * (1 - 1e-4):
+                break
+            best = r
+            heading = np.arctan2(r[1][:, 1], r[1][:, 0])
     out = np.array(acc, float)
     out[:, :2] = best[2]
     return out
 
 
-CORRIDOR_SHARE = 0.25
-"""With an along-track limit, the share of the time the search without it may use before the corridor LPs ..."""
-CORRIDOR_END = 0.7
-"""... and the share of the time after which the corridor LPs stop (the sector search gets the rest)."""
-CORRIDOR_ARRIVALS = 4
-"""Arrival steps the corridor LPs try: the plan's without the limit, then steps nearer the one its path length
-takes at the start speed (a plan that cannot brake arrives sooner)."""
+FREE_SHARE = 0.45
+"""With an along-track limit, the share of the time the search without it may use (its lower bound bounds the
+problem with the limit, its plan and arrival step start the scan) ..."""
+SCAN_END = 0.92
+"""... the share of the time after which the scan over arrival steps stops ..."""
+SCAN_END_NO_PLAN = 0.7
+"""... or, while it has no plan yet, after which the exact sector search gets the rest."""
+SCAN_STRIDE = 8
+"""First stride (steps) of the scan over arrival steps around the best one so far; halved when neither
+neighbour at that stride is cheaper."""
+ALONE_S = 0.4
+"""Each arrival step's own search (the relaxed problem, ``mavplan.plan.envelope.relaxed``) runs at most this long
+..."""
+POLISH_S = 1.2
+"""... and each polish of a plan (a homotopy that needs longer rarely ends cheap)."""
 
 
 def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, **kw) -> branch.SearchResult:  # noqa: ANN003
@@ -201,53 +249,98 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, **kw
     if not env.limits(scenario).along:
         return branch.search(scenario, steps, time_limit_s, **kw)
     t0 = time.monotonic()
-    segments = kw.get("segments", frozenset())
     free_sc = replace(scenario, vehicle=replace(scenario.vehicle, accel_max_m_s2=None, decel_max_m_s2=None))
-    free = branch.search(free_sc, steps, CORRIDOR_SHARE * time_limit_s, **kw)
-    best = None
-    if free.acc is not None and along_ok(scenario, free.acc):
-        best = (int(free.arrival_step), free.acc)  # the limit does not bind
-    base = forward_bounds(scenario).intersect(box_bounds(scenario))
-    boxes_lohi = [(np.asarray(bx.min_m, float), np.asarray(bx.max_m, float)) for bx in scenario.inflated_obstacles]
-    stop = t0 + CORRIDOR_END * time_limit_s
-    for K, acc0 in [] if best else _arrivals(scenario, free, steps, stop, free_sc, kw):
-        acc = polish(scenario, acc0, K, base, stop, segments)
-        if acc is None:
-            continue
-        pos, vel = integrate(scenario, acc)
-        if branch._violation(free_sc, boxes_lohi, pos, segments, env.limits(free_sc), vel, acc) is None:
-            best = (K, acc)
-            break
-    if best is not None:
-        cost = float(np.sum(np.abs(best[1])))
-        if kw.get("progress") is not None:
-            kw["progress"].say(f"plan inside the along-track limit {cost:.4f} (arrival step {best[0]})", force=True)
-        return branch.SearchResult(best[1], best[0], cost, free.lower_bound, free.proven, free.nodes,
-                                   time.monotonic() - t0, time.monotonic() - t0)
+    free = branch.search(free_sc, steps, FREE_SHARE * time_limit_s, **kw)
+    if free.acc is not None and along_ok(scenario, free.acc):  # the limit does not bind
+        return replace(free, time_s=time.monotonic() - t0)
     if free.proven and free.acc is None:
         return free  # infeasible without the limit: infeasible with it
+    scan = _Scan(scenario, free_sc, steps, kw, t0 + SCAN_END_NO_PLAN * time_limit_s, t0 + SCAN_END * time_limit_s)
+    best = scan.run(free)
+    if best is not None:
+        cost, K, acc = best
+        if kw.get("progress") is not None:
+            kw["progress"].say(f"plan inside the along-track limit {cost:.4f} (arrival step {K}, "
+                               f"{len(scan.tried)} arrival steps tried)", force=True)
+        return branch.SearchResult(acc, K, cost, min(free.lower_bound, cost), free.proven, free.nodes + scan.nodes,
+                                   time.monotonic() - t0, time.monotonic() - t0)
     rest = branch.search(scenario, steps, max(time_limit_s - (time.monotonic() - t0), 0.0), **kw)
-    return replace(rest, time_s=time.monotonic() - t0, nodes=rest.nodes + free.nodes,
+    return replace(rest, time_s=time.monotonic() - t0, nodes=rest.nodes + free.nodes + scan.nodes,
                    lower_bound=max(rest.lower_bound, free.lower_bound))  # both bound the problem
 
 
-def _arrivals(scenario: Scenario, free: branch.SearchResult, steps: tuple[int, ...], deadline: float,
-              free_sc: Scenario, kw: dict):  # noqa: ANN202 - yields (K, acc (N, 3))
-    """Plans without the along-track limit to start the corridor LPs from: the search's own, then the best
-    plans arriving at other steps (each searched alone, at most 0.5 s each, within the time left)."""
-    if free.acc is None:
-        return
-    yield int(free.arrival_step), free.acc
-    pos, vel = integrate(scenario, free.acc)
-    k0 = int(free.arrival_step)
-    length = float(np.sum(np.hypot(*np.diff(pos[:k0 + 1, :2], axis=0).T)))
-    k_est = round(length / max(float(np.hypot(*vel[0, :2])), 1e-6) / scenario.planner.dt_s)
-    tried = {k0}
-    for f in np.linspace(0.0, 1.0, CORRIDOR_ARRIVALS)[1:]:
-        K = min(steps, key=lambda k: abs(k - (k0 + f * (k_est - k0))))
-        if K in tried or time.monotonic() > deadline:
-            continue
-        tried.add(K)
-        alone = branch.search(free_sc, (K,), max(0.0, min(0.5, deadline - time.monotonic())), **kw)
-        if alone.acc is not None:
-            yield K, alone.acc
+class _Scan:
+    """Corridor plans at several arrival steps K, the cheapest kept: a local search over K from the arrival
+    step of the plan without the limit (which cannot brake as that plan does, so it often arrives sooner).
+
+    At each K the start plans are the best plans arriving at K of the relaxed problem (the limit kept only as
+    the speed profile it implies, ``mavplan.plan.envelope.relaxed``) and, when it has none, of the problem without
+    the limit.  When the relaxed search proves that nothing arriving at K costs less than the best plan so far,
+    K is skipped (a relaxation: nothing is lost)."""
+
+    def __init__(self, scenario: Scenario, free_sc: Scenario, steps: tuple[int, ...], kw: dict,
+                 stop_no_plan: float, stop: float) -> None:
+        self.scenario, self.free_sc, self.relaxed_sc = scenario, free_sc, env.relaxed(scenario)
+        self.steps = set(steps)
+        self.kw = {k: v for k, v in kw.items() if k in ("rel_gap", "segments", "arc_cuts")}
+        self.segments = kw.get("segments", frozenset())
+        self.stop_no_plan, self.stop = stop_no_plan, stop
+        self.base = forward_bounds(scenario).intersect(box_bounds(scenario))
+        self.boxes = [(np.asarray(bx.min_m, float), np.asarray(bx.max_m, float)) for bx in scenario.inflated_obstacles]
+        self.free_lim = env.limits(free_sc)
+        self.tried: dict[int, float] = {}
+        self.best: tuple[float, int, np.ndarray] | None = None
+        self.nodes = 0
+
+    def deadline(self) -> float:
+        return self.stop if self.best is not None else self.stop_no_plan
+
+    def run(self, free: branch.SearchResult) -> tuple[float, int, np.ndarray] | None:
+        """The cheapest (cost, K, acc (N, 3)) found, or None."""
+        if free.acc is None:
+            return None
+        centre = int(free.arrival_step)
+        self.try_step(centre, free.acc)
+        stride = SCAN_STRIDE
+        while stride >= 1 and time.monotonic() < self.deadline():
+            for K in (centre - stride, centre + stride):
+                self.try_step(K)
+            new = min(self.tried, key=lambda k: (self.tried[k], abs(k - centre)))
+            if new == centre or not math.isfinite(self.tried[new]):
+                stride //= 2
+            centre = new
+        return self.best
+
+    def try_step(self, K: int, start: np.ndarray | None = None) -> None:
+        """Corridor plans arriving at step K from the start plans of K (and ``start``)."""
+        if K in self.tried or K not in self.steps:
+            return
+        self.tried[K] = math.inf
+        starts = []
+        for sc in (self.relaxed_sc, self.free_sc):
+            left = self.deadline() - time.monotonic()
+            if left <= 0:
+                return
+            alone = branch.search(sc, (K,), min(ALONE_S, left), **self.kw)
+            self.nodes += alone.nodes
+            if alone.proven and (alone.acc is None or (self.best is not None and alone.lower_bound >= self.best[0])):
+                return  # nothing arriving at K is cheaper than the best plan
+            if alone.acc is not None:
+                starts.append(alone.acc)
+                break
+        for acc0 in starts + ([] if start is None else [start]):
+            acc = polish(self.scenario, acc0, K, self.base, min(self.deadline(), time.monotonic() + POLISH_S),
+                         self.segments)
+            if acc is None or not self.valid(acc):
+                continue
+            cost = float(np.sum(np.abs(acc)))
+            self.tried[K] = min(self.tried[K], cost)
+            if self.best is None or cost < self.best[0]:
+                self.best = (cost, K, acc)
+
+    def valid(self, acc: np.ndarray) -> bool:
+        """The plan keeps the boxes, the segments, the minimum-speed polygon and the along-track limit (the other
+        polygons are rows of every corridor LP)."""
+        pos, vel = integrate(self.scenario, acc)
+        return (branch._violation(self.free_sc, self.boxes, pos, self.segments, self.free_lim, vel, acc) is None
+                and along_ok(self.scenario, acc))

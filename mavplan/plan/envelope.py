@@ -30,16 +30,21 @@ make a sector bind its neighbours (``sector_rows``; written while cos α_m ≥ 0
   plan never exceeds either limit.  Error: the interval is wider than the true one by at most
   |n·a|·sin θ + |u·a|·(1 − cos θ): in a turn at lateral acceleration a_n the along-track budget shrinks by up to
   a_n·sin(π/24) = 0.13·a_n (0.37 m/s² at 2.83 m/s²), the price of knowing the heading only to its sector.
+- **What the deceleration limit implies** (``speed_profile``): every plan keeps |v_xy,k| ≥ floor_k =
+  max(V_min, |v_xy,0| − k·dt·D) and heads at step k within reach_k (the sum of each step's largest turn at the
+  floor's speed) of step 0; the sector rows and candidates use both (``Limits.radius``, ``Limits.turn``).
+  ``relaxed`` keeps the limit only as this profile, without the per-step along rows: a relaxation, whose proved
+  optimum bounds every plan that keeps the limit (``mavplan.plan.corridor`` uses it per arrival step).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from mavplan.core.scenario import Scenario
+from mavplan.core.scenario import Scenario, Vehicle
 from mavplan.plan.layout import Rows
 
 POLYGON_SIDES = 32
@@ -63,6 +68,25 @@ class Limits:
     heading_step_rad: float  # δ
     along_accel_max_m_s2: float | None = None  # A, the largest speed-up along the track
     along_decel_max_m_s2: float | None = None  # D, the largest slow-down along the track
+    speed_floor_m_s: np.ndarray | None = None  # (N+1,) |v_xy,k| ≥ this in every plan (``speed_profile``)
+    reach_rad: np.ndarray | None = None  # (N+1,) step k heads within reach[k] of step 0 (Σ of the δ_m)
+
+    def floor(self, k: int) -> float:
+        """The least horizontal speed of step k in every plan: V_min, or the along-track profile above it."""
+        return max(self.speed_min_xy_m_s or 0.0, 0.0 if self.speed_floor_m_s is None else
+                   float(self.speed_floor_m_s[k]))
+
+    def radius(self, k: int) -> float:
+        """The sector row's radius at step k: u_j·v_k ≥ this inside sector j's cone (r, or floor·cos(π/M))."""
+        if self.speed_floor_m_s is None:
+            return self.sector_radius_m_s
+        return max(self.sector_radius_m_s, float(self.speed_floor_m_s[k]) * math.cos(math.pi / SECTORS))
+
+    def turn(self, k1: int, k2: int) -> float:
+        """How far (rad) the heading of step k2 can be from that of step k1 (|k2 − k1|·δ, or less at speed)."""
+        if self.reach_rad is None:
+            return abs(k2 - k1) * self.heading_step_rad
+        return abs(float(self.reach_rad[k2] - self.reach_rad[k1]))
 
     @property
     def along(self) -> bool:
@@ -103,7 +127,38 @@ def limits(scenario: Scenario) -> Limits:
         delta = 2.0 * math.asin(min(1.0, scenario.planner.dt_s * a_xy / (2.0 * vmin)))
         radius = vmin / math.cos(delta / 2.0)
     up, down = (veh.accel_max_m_s2, veh.decel_max_m_s2) if vmin is not None else (None, None)
-    return Limits(vlo, vhi, acc, vh, ah, vmin, radius, delta, up, down)
+    floor, reach = None, None
+    if down is not None:
+        floor, reach = speed_profile(scenario, down, a_xy, vmin)
+    if isinstance(veh, SpeedProfileVehicle):
+        up = down = None  # the relaxation: the along-track limit kept only as the profile it implies
+    return Limits(vlo, vhi, acc, vh, ah, vmin, radius, delta, up, down, floor, reach)
+
+
+def speed_profile(scenario: Scenario, decel: float, a_xy: float, vmin: float) -> tuple[np.ndarray, np.ndarray]:
+    """(floor (N+1,), reach (N+1,)): every plan keeps |v_xy,k| ≥ floor[k] = max(V_min, |v_xy,0| − k·dt·D), since
+    d|v_xy|/dt ≥ −D all along every step (the along-track acceleration is monotonic in a step and its ends are
+    within the limit); and step k heads within reach[k] = Σ_{m<k} δ_m of step 0, δ_m = 2·asin(dt·A_xy / (2·s))
+    the largest turn of step m between speeds ≥ s = floor[m+1] (the floor never rises)."""
+    n, dt = scenario.planner.n_steps, scenario.planner.dt_s
+    v0 = np.asarray(scenario.start_vel_m_s, float)[:2]
+    floor = np.maximum(vmin, float(np.hypot(*v0)) - dt * decel * np.arange(n + 1))
+    delta = 2.0 * np.arcsin(np.minimum(1.0, dt * a_xy / (2.0 * floor[1:])))
+    return floor, np.concatenate([[0.0], np.cumsum(delta)])
+
+
+@dataclass(frozen=True)
+class SpeedProfileVehicle(Vehicle):
+    """A ``Vehicle`` whose along-track limit the planner keeps only as the speed profile it implies
+    (``Limits.speed_floor_m_s``, ``reach_rad``), without the per-step along rows: a relaxation of the limit
+    (every plan inside it keeps the profile), searched for a lower bound (``relaxed``)."""
+
+
+def relaxed(scenario: Scenario) -> Scenario:
+    """``scenario`` with its along-track limit relaxed to the speed profile (``SpeedProfileVehicle``)."""
+    veh = scenario.vehicle
+    fields = {f: getattr(veh, f) for f in veh.__dataclass_fields__}
+    return replace(scenario, vehicle=SpeedProfileVehicle(**fields))
 
 
 def _directions(count: int, half: bool) -> np.ndarray:
@@ -155,6 +210,13 @@ def all_polygon_rows(lim: Limits, layout, rows: Rows, n_steps: int) -> None:  # 
     polygon_rows(lim, layout, rows, which)
 
 
+def radii(lim: Limits, count: int) -> np.ndarray:
+    """``lim.radius(k)`` (count,) for the steps k < count."""
+    if lim.speed_floor_m_s is None:
+        return np.full(count, lim.sector_radius_m_s)
+    return np.maximum(lim.sector_radius_m_s, lim.speed_floor_m_s[:count] * math.cos(math.pi / SECTORS))
+
+
 def sector_of(vel_xy: np.ndarray) -> int:
     """The sector j (0..M−1) whose centre 2πj/M is nearest the heading of a horizontal velocity (2,)."""
     th = math.atan2(float(vel_xy[1]), float(vel_xy[0]))
@@ -165,7 +227,7 @@ def speed_shortfall(lim: Limits, vel_xy: np.ndarray) -> np.ndarray:
     """How far (N+1,) each step's horizontal velocity (N+1, 2) is inside the sector polygon (> 0: too slow).
     Step 0 is the given start (checked against V_min itself): 0."""
     u = _directions(SECTORS, half=False)
-    out = lim.sector_radius_m_s - np.max(vel_xy @ u.T, axis=1)
+    out = radii(lim, vel_xy.shape[0]) - np.max(vel_xy @ u.T, axis=1)
     out[0] = 0.0
     return out
 
@@ -183,22 +245,32 @@ def heading_rows(lim: Limits, layout, rows: Rows, k: int, theta: float, half_rad
                  speed_m_s: float, neighbours: bool = True) -> None:
     """Rows for the steps around k implied by "step k heads within ``half_rad`` of ``theta`` at ≥ ``speed_m_s``":
     at step k itself u·v ≥ ``speed_m_s`` inside the cone of half-width ``half_rad`` (when ``speed_m_s`` is
-    finite); step k ± m heads within α = half + m·δ, so u·v ≥ V_min·cos α (while cos α ≥ ``NEIGHBOUR_COS_MIN``).
-    Valid for every plan of the model."""
+    finite); step k' heads within α = half + ``lim.turn(k, k')`` (|k' − k|·δ, less at speed), so
+    u·v ≥ floor(k')·cos α (while cos α ≥ ``NEIGHBOUR_COS_MIN``; floor: ``Limits.floor``).  Valid for every plan of
+    the model."""
     u = (math.cos(theta), math.sin(theta))
     if math.isfinite(speed_m_s):
-        cx, cy = layout.vel(k, 0), layout.vel(k, 1)
-        rows.add([cx, cy], [u[0], u[1]], speed_m_s, math.inf)
-        a, b = theta - half_rad, theta + half_rad  # heading within [a, b]
-        rows.add([cx, cy], [-math.sin(a), math.cos(a)], 0.0, math.inf)
-        rows.add([cx, cy], [math.sin(b), -math.cos(b)], 0.0, math.inf)
-    for m in range(1, n_steps + 1 if neighbours else 1):
-        c = math.cos(half_rad + m * lim.heading_step_rad)
-        if half_rad + m * lim.heading_step_rad >= 0.5 * math.pi or c < NEIGHBOUR_COS_MIN:
-            break
-        for kk in (k - m, k + m):
-            if 0 <= kk <= n_steps:
-                rows.add([layout.vel(kk, 0), layout.vel(kk, 1)], [u[0], u[1]], lim.speed_min_xy_m_s * c, math.inf)
+        cone_rows(layout, rows, k, theta, half_rad)
+        rows.add([layout.vel(k, 0), layout.vel(k, 1)], [u[0], u[1]], speed_m_s, math.inf)
+    if not neighbours:
+        return
+    for side in (-1, 1):
+        kk = k + side
+        while 0 <= kk <= n_steps:
+            alpha = half_rad + lim.turn(k, kk)
+            if alpha >= 0.5 * math.pi or math.cos(alpha) < NEIGHBOUR_COS_MIN:
+                break
+            rows.add([layout.vel(kk, 0), layout.vel(kk, 1)], [u[0], u[1]], lim.floor(kk) * math.cos(alpha),
+                     math.inf)
+            kk += side
+
+
+def cone_rows(layout, rows: Rows, k: int, theta: float, half_rad: float) -> None:  # noqa: ANN001
+    """Step k's horizontal velocity heads within ``half_rad`` (< π/2) of ``theta``: two rows."""
+    cx, cy = layout.vel(k, 0), layout.vel(k, 1)
+    a, b = theta - half_rad, theta + half_rad  # heading within [a, b]
+    rows.add([cx, cy], [-math.sin(a), math.cos(a)], 0.0, math.inf)
+    rows.add([cx, cy], [math.sin(b), -math.cos(b)], 0.0, math.inf)
 
 
 def sector_rows(lim: Limits, layout, rows: Rows, k: int, j: int, n_steps: int,  # noqa: ANN001
@@ -206,7 +278,7 @@ def sector_rows(lim: Limits, layout, rows: Rows, k: int, j: int, n_steps: int,  
     """The rows of "step k in sector j": u_j·v_k ≥ r in the sector's cone, its along-track rows, and (when
     ``neighbours``) what it implies for its neighbours."""
     theta = 2.0 * math.pi * j / SECTORS
-    heading_rows(lim, layout, rows, k, theta, math.pi / SECTORS, n_steps, lim.sector_radius_m_s, neighbours)
+    heading_rows(lim, layout, rows, k, theta, math.pi / SECTORS, n_steps, lim.radius(k), neighbours)
     if lim.along:
         for kk in (k - 1, k):  # the acceleration arriving at step k and the one leaving it
             if 0 <= kk < n_steps:
@@ -260,12 +332,13 @@ def sector_shortfall(lim: Limits, vel_xy: np.ndarray, acc_xy: np.ndarray) -> np.
     half = step / 2.0
     heading = np.arctan2(vel_xy[:, 1], vel_xy[:, 0])
     u = _directions(SECTORS, half=False)
+    radius = radii(lim, vel_xy.shape[0])
     worst = np.full(n + 1, math.inf)
     for j in range(SECTORS):
         inside = np.abs((heading - j * step + math.pi) % (2.0 * math.pi) - math.pi) <= half + 1e-6  # closed cone
         wa = acc_xy @ along_directions(j * step, half).T  # (N, 4)
         over_a = np.max(np.maximum(wa - hi, lo - wa), axis=1)  # (N,)
-        over = lim.sector_radius_m_s - vel_xy @ u[j]
+        over = radius - vel_xy @ u[j]
         over[1:] = np.maximum(over[1:], over_a)  # a_{k-1} arrives at step k
         over[:-1] = np.maximum(over[:-1], np.concatenate([[-math.inf], over_a[1:]]))  # a_k leaves it (k ≥ 1)
         worst = np.where(inside, np.minimum(worst, over), worst)
@@ -283,12 +356,14 @@ def sector_counts(lim: Limits, v0_xy: np.ndarray, fixed: tuple[tuple[int, int], 
     th0 = math.atan2(float(v0_xy[1]), float(v0_xy[0]))
     j = np.arange(SECTORS)
     d0 = np.abs((j * step - th0 + math.pi) % (2 * math.pi) - math.pi)  # (M,)
-    ks = np.asarray(ks, float)[:, None]
-    ok = d0[None, :] <= math.pi / SECTORS + ks * lim.heading_step_rad + 1e-9  # (S, M)
+    ks = np.asarray(ks, int)
+    reach = np.array([lim.turn(0, int(k)) for k in ks])[:, None]
+    ok = d0[None, :] <= math.pi / SECTORS + reach + 1e-9  # (S, M)
     for kk, jj in fixed:
         d = np.abs(j - jj) % SECTORS
         dist = np.minimum(d, SECTORS - d) * step
-        ok &= dist[None, :] <= 2 * math.pi / SECTORS + np.abs(ks - kk) * lim.heading_step_rad + 1e-9
+        turn = np.array([lim.turn(int(kk), int(k)) for k in ks])[:, None]
+        ok &= dist[None, :] <= 2 * math.pi / SECTORS + turn + 1e-9
     return ok.sum(axis=1)
 
 
@@ -299,9 +374,9 @@ def sector_candidates(lim: Limits, v0_xy: np.ndarray, fixed: tuple[tuple[int, in
     out = []
     for j in range(SECTORS):
         d0 = abs((j * step - th0 + math.pi) % (2 * math.pi) - math.pi)
-        if d0 > math.pi / SECTORS + k * lim.heading_step_rad + 1e-9:
+        if d0 > math.pi / SECTORS + lim.turn(0, k) + 1e-9:
             continue
-        if any(sector_distance(j, jj) * step > 2 * math.pi / SECTORS + abs(k - kk) * lim.heading_step_rad + 1e-9
+        if any(sector_distance(j, jj) * step > 2 * math.pi / SECTORS + lim.turn(kk, k) + 1e-9
                for kk, jj in fixed):
             continue
         out.append(j)
