@@ -71,8 +71,8 @@ def add_mission_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--tolerance-m", type=float, default=None, metavar="M",
                    help="largest distance of a leg from the planned trajectory (default: the safety margin)")
     g.add_argument("--spacing-s", type=float, default=None, metavar="S",
-                   help=f"largest planned time between waypoints (default {_DEFAULTS.spacing_s:g} s; "
-                   "0: no limit, fewest waypoints)")
+                   help=f"largest planned time between waypoints (default {_DEFAULTS.spacing_s:g} s, "
+                   f"{_DEFAULTS.envelope_spacing_s:g} s with a fixed-wing envelope; 0: no limit, fewest waypoints)")
     g.add_argument("--acceptance-radius-m", type=float, default=None, metavar="M",
                    help="param2 of every waypoint (default: fitted to the spacing)")
     g.add_argument("--loiter-radius-m", type=float, default=None, metavar="M",
@@ -93,6 +93,8 @@ _OPTION_ARGS = ("autopilot", "end", "takeoff", "lead_in_m", "takeoff_alt_m", "to
 def options_from_args(args: argparse.Namespace, base: MissionOptions = _DEFAULTS) -> MissionOptions:
     """The ``MissionOptions`` the command line asks for, ``base``'s where it says nothing (checked)."""
     given = {name: getattr(args, name) for name in _OPTION_ARGS if getattr(args, name, None) is not None}
+    if "spacing_s" in given:   # --spacing-s is the user's leg spacing, with an envelope too
+        given["envelope_spacing_s"] = given["spacing_s"]
     o = MissionOptions(**{**base.to_dict(), **given})
     try:
         o.check()

@@ -199,7 +199,7 @@ def plan_mission(scenario: Scenario, traj: Trajectory, options: MissionOptions =
     o = options
     o.check()
     notes: list[str] = []
-    sel = select_waypoints(scenario, traj, o.tolerance_m, o.spacing_s)
+    sel = select_waypoints(scenario, traj, o.tolerance_m, o.leg_spacing_s(scenario.vehicle.has_envelope))
     goal = sel.points_m[-1]
     v_goal = np.asarray(traj.vel_m_s[int(traj.arrival_step)], float)
 

@@ -16,6 +16,13 @@ EndBehaviour = Literal["loiter", "rtl", "land"]
 END_BEHAVIOURS: tuple[str, ...] = get_args(EndBehaviour)
 
 
+ENVELOPE_SPACING_S = 0.5
+"""The longest leg (planned time) of a mission whose scenario has a fixed-wing envelope.  Below 20 m, and for
+height changes under GLIDE_SLOPE_MIN, ArduPlane's height target jumps by a leg's climb at each waypoint
+(``Plane::setup_glide_slope``), and L1's heading error jumps by the turn there: at 1 s legs TECS pitched by
+±1 m/s² at the waypoint rate, the lift's ripple put ±0.4 m/s² on a held turn, and the flown p99 read 2.5-2.9 m/s²
+on one axis against 2.5 (``bench/flyable_flight.py``).  Half-second legs halve both steps (p99 2.3-2.5)."""
+
 @dataclass(frozen=True)
 class MissionOptions:
     """How a trajectory becomes a mission.  ``None`` means "derive it from the plan".
@@ -28,7 +35,10 @@ class MissionOptions:
     default max(start height, 20 m), never above the ceiling).
     ``tolerance_m``: largest allowed distance between a leg and the planned trajectory (default: the
     scenario's safety margin).  ``spacing_s``: largest planned time between waypoints; ``None`` or 0
-    means no limit (fewest waypoints: long chords, which SITL tracked worse).
+    means no limit (fewest waypoints: long chords, which SITL tracked worse).  ``envelope_spacing_s``: the same
+    when the scenario has a fixed-wing envelope (default ``ENVELOPE_SPACING_S``, 0.5 s: the shorter legs keep the
+    flown accelerations within the limits); the smaller of the two applies, and
+    ``--spacing-s`` on the command line sets both.
     ``acceptance_radius_m``: param2 of every plan waypoint (default: a quarter of the shorter adjacent
     leg, 2–50 m, whole metres as ArduPlane stores it).  ``loiter_radius_m``: default v²/(g·tan 30°).
     ``speed_step_m_s``: when set, a DO_CHANGE_SPEED is added wherever a leg's planned speed differs from
@@ -45,6 +55,7 @@ class MissionOptions:
     takeoff_alt_m: float | None = None
     tolerance_m: float | None = None
     spacing_s: float | None = 1.0
+    envelope_spacing_s: float | None = ENVELOPE_SPACING_S
     acceptance_radius_m: float | None = None
     loiter_radius_m: float | None = None
     land_approach_m: float = 300.0
@@ -69,7 +80,8 @@ class MissionOptions:
         for name, v in {**positive, **{k: v for k, v in optional_positive.items() if v is not None}}.items():
             if not (_is_number(v) and math.isfinite(v) and v > 0):
                 raise InputError(f"{name} must be a finite number > 0, got {v}")
-        for name, v in (("tolerance_m", self.tolerance_m), ("spacing_s", self.spacing_s)):
+        for name, v in (("tolerance_m", self.tolerance_m), ("spacing_s", self.spacing_s),
+                        ("envelope_spacing_s", self.envelope_spacing_s)):
             if v is not None and not (_is_number(v) and math.isfinite(v) and v >= 0):
                 raise InputError(f"{name} must be a finite number >= 0, got {v}")
         if not self.land_glide_deg < 45:
@@ -79,6 +91,11 @@ class MissionOptions:
                              f"got {self.acceptance_radius_m}")
         if isinstance(self.max_items, bool) or not isinstance(self.max_items, int) or self.max_items < 2:
             raise InputError(f"max_items must be an integer >= 2, got {self.max_items}")
+
+    def leg_spacing_s(self, envelope: bool) -> float | None:
+        """The largest planned time of a leg (None: no limit) for a scenario with (or without) an envelope."""
+        limits = [v for v in (self.spacing_s, self.envelope_spacing_s if envelope else None) if v]
+        return min(limits) if limits else None
 
     def to_dict(self) -> dict[str, Any]:
         """Every option by its field name (JSON-ready: numbers, strings, booleans, null)."""

@@ -5,8 +5,9 @@ between waypoints.  ``select_waypoints`` keeps a subset of the samples such that
 
 * stays outside every inflated box (``mavplan.core.geometry.segment_intersects_box``, the exact test),
 * deviates from the planned trajectory by at most ``tolerance_m`` (default: the safety margin),
-* spans at most ``spacing_s`` of planned time (default 1 s: measured in ArduPlane SITL to track best), and
-  at most ``ENVELOPE_SPACING_S`` (0.5 s) when the scenario holds the aircraft to a fixed-wing envelope,
+* spans at most ``spacing_s`` of planned time (default 1 s: measured in ArduPlane SITL to track best; the
+  mission's default is ``mavplan.mission.options.ENVELOPE_SPACING_S``, 0.5 s, when the scenario holds the aircraft to a fixed-wing
+  envelope: ``MissionOptions.envelope_spacing_s``),
 
 and ends exactly at the goal.  Among the subsets with the fewest waypoints it takes the one whose
 shortest leg is longest (even spacing).  Anything that cannot be made safe raises ``UnsafePlanError``.
@@ -26,12 +27,7 @@ from mavplan.mission.legs import box_label, grown_pieces, leg_hit, point_segment
 from mavplan.mission.turns import envelope_roll_limit_deg, turn_lead_m, turn_speed_m_s, unflyable_turns
 
 
-ENVELOPE_SPACING_S = 0.5
-"""The longest leg (planned time) of a mission whose scenario has a fixed-wing envelope.  Below 20 m, and for
-height changes under GLIDE_SLOPE_MIN, ArduPlane's height target jumps by a leg's climb at each waypoint
-(``Plane::setup_glide_slope``), and L1's heading error jumps by the turn there: at 1 s legs TECS pitched by
-±1 m/s² at the waypoint rate, the lift's ripple put ±0.4 m/s² on a held turn, and the flown p99 read 2.5-2.9 m/s²
-on one axis against 2.5 (``bench/flyable_flight.py``).  Half-second legs halve both steps (p99 2.3-2.5)."""
+
 
 
 @dataclass(frozen=True)
@@ -154,8 +150,7 @@ def select_waypoints(scenario: Scenario, traj: Trajectory, tolerance_m: float | 
                      spacing_s: float | None = 1.0) -> Selection:
     """Choose the waypoints (see the module docstring for the rule); raises ``UnsafePlanError``.
 
-    A leg i→j is allowed when it enters no inflated box, ``t_j - t_i ≤ spacing_s`` (no limit for None/0; at
-    most ``ENVELOPE_SPACING_S`` when the scenario has a fixed-wing envelope),
+    A leg i→j is allowed when it enters no inflated box, ``t_j - t_i ≤ spacing_s`` (no limit for None/0)
     and its deviation bound ≤ ``tolerance_m``.  The bound is the largest distance of the path points between
     i and j from the leg plus the largest ``err_m`` of the pieces between them (see ``planned_path``: the
     continuous trajectory stays that close to its polyline, and by convexity the polyline stays within its
@@ -165,8 +160,6 @@ def select_waypoints(scenario: Scenario, traj: Trajectory, tolerance_m: float | 
     path, t, err = planned_path(scenario, traj)
     tol = scenario.planner.safety_margin_m if tolerance_m is None else float(tolerance_m)
     spacing = None if not spacing_s else float(spacing_s)
-    if spacing is not None and scenario.vehicle.has_envelope:
-        spacing = min(spacing, ENVELOPE_SPACING_S)
     boxes = scenario.inflated_obstacles
     pieces = grown_pieces(scenario)
     n = len(path)

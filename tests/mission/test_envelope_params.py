@@ -11,7 +11,10 @@ import pytest
 from mavplan.core.aircraft import G_M_S2
 from mavplan.flight.params import ArduPlaneParams, params_from
 from mavplan.io.parm import read_params, write_params
-from mavplan.mission.build import build_mission, param_notes
+from mavplan.cli import build_parser
+from mavplan.cli.export import options_from_args
+from mavplan.mission.build import build_mission, param_notes, plan_mission
+from mavplan.mission.options import ENVELOPE_SPACING_S, MissionOptions
 from mavplan.mission.turns import TURN_EFFICIENCY
 
 from synthetic_mission import integrate, swerve
@@ -95,3 +98,24 @@ def test_a_point_mass_scenario_keeps_the_plan_scaled_rules():
     assert not {"ROLL_LIMIT_DEG", "AIRSPEED_MIN", "TECS_VERT_ACC", "PTCH_LIM_MIN_DEG"} & set(p)
     assert p["TECS_CLMB_MAX"] >= 5.0
     assert not any(n.startswith(("ROLL_LIMIT_DEG", "AIRSPEED_MIN")) for n in param_notes(tuple(p.items()), point))
+
+
+def test_envelope_legs_are_half_a_second_unless_the_user_gives_a_spacing():
+    """With an envelope the legs default to 0.5 s (``ENVELOPE_SPACING_S``); ``--spacing-s`` is the user's word for
+    both (a long mission over the item limit can be given longer legs); 0 is no limit."""
+    scenario, traj = _enveloped()
+    point_mass = dataclasses.replace(scenario, vehicle=dataclasses.replace(
+        scenario.vehicle, airspeed_min_m_s=None, airspeed_max_m_s=None, climb_rate_max_m_s=None,
+        sink_rate_max_m_s=None, bank_max_deg=None))
+
+    def longest_leg_s(sc, options):
+        sel = plan_mission(sc, traj, options).selection
+        return float(np.max(np.diff(sel.t_s[sel.index])))
+
+    assert longest_leg_s(scenario, MissionOptions()) <= ENVELOPE_SPACING_S + 1e-9
+    assert longest_leg_s(point_mass, MissionOptions()) > ENVELOPE_SPACING_S + 0.1
+    args = build_parser().parse_args(["export", "x.json", "--waypoints", "x.waypoints", "--spacing-s", "2"])
+    given = options_from_args(args)
+    assert (given.spacing_s, given.envelope_spacing_s) == (2.0, 2.0)
+    assert longest_leg_s(scenario, given) > 1.0
+    assert MissionOptions(spacing_s=0, envelope_spacing_s=0).leg_spacing_s(True) is None
