@@ -159,7 +159,8 @@ def run_case(data: dict, time_limit_s: float, fly: bool, extra_solids=()) -> dic
     length = float(np.sum(np.linalg.norm(np.diff(traj.pos_m[:k + 1], axis=0), axis=1)))
     row.update(result=traj.status, first_s=info.get("first_feasible_s"), final_s=traj.solve_time_s,
                gap=traj.mip_gap, objective=traj.objective, length_m=length, binaries=info.get("n_binaries"),
-               verified=verify.verify(scen, traj).ok, rounds=info.get("lazy_rounds"))
+               verified=verify.verify(scen, traj).ok, rounds=info.get("lazy_rounds"),
+               lazy=f"{info['obstacle_rounds']}/{info['obstacles_chosen']}" if "obstacle_rounds" in info else None)
     if fly:
         try:
             from mavplan.mission.build import build_mission
@@ -213,7 +214,8 @@ def print_row(r: dict) -> None:
           f"{r['result']:<16} {_fmt(r.get('first_s'), '.2f'):>7} {_fmt(r.get('final_s'), '.2f'):>7} "
           f"{_fmt(r.get('gap'), '.2%'):>7} {_fmt(r.get('objective'), '.3f'):>7} {_fmt(bound, '.3f'):>7} "
           f"{_fmt(r.get('length_m'), '.0f'):>6} {_fmt(r.get('vis_m'), '.0f'):>6} "
-          f"{_fmt(ratio, '.3f'):>6} {_fmt(r.get('verified'), ''):>5} {_fmt(r.get('flown_clear_m'), '.2f'):>6}",
+          f"{_fmt(ratio, '.3f'):>6} {_fmt(r.get('verified'), ''):>5} {_fmt(r.get('flown_clear_m'), '.2f'):>6} "
+          f"{_fmt(r.get('lazy'), ''):>6}",
           flush=True)
 
 
@@ -234,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
                 compare_with_boxes(n, float(a.spans_km.split(",")[0]) * 1000, seed, a.time_limit)
         return 0
     print(f"{'city':<22} {'obst':>4} {'piece':>5} {'N':>4} {'bins':>7} {'result':<16} {'first':>7} {'final':>7} "
-          f"{'gap':>7} {'cost':>7} {'bound':>7} {'len':>6} {'vis2d':>6} {'ratio':>6} {'ok':>5} {'flown':>6}")
+          f"{'gap':>7} {'cost':>7} {'bound':>7} {'len':>6} {'vis2d':>6} {'ratio':>6} {'ok':>5} {'flown':>6} {'lazy':>6}")
     rows = []
     for span in (float(s) * 1000 for s in a.spans_km.split(",")):
         for n in (int(x) for x in a.sizes.split(",")):
