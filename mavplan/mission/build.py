@@ -162,12 +162,17 @@ def _plan_radii(o: MissionOptions, sel: Selection, legs: np.ndarray) -> np.ndarr
 
 
 def _end(scenario: Scenario, o: MissionOptions, goal: np.ndarray, v_goal: np.ndarray, out: _Items,
-         flown: list[np.ndarray], notes: list[str]) -> tuple[np.ndarray | None, float | None]:
+         flown: list[np.ndarray], notes: list[str], cruise_m_s: float) -> tuple[np.ndarray | None, float | None]:
     """Add the end behaviour's items (and its corners to ``flown``); return the loiter centre and radius."""
     boxes = scenario.inflated_obstacles
-    loiter_r = default_loiter_radius_m(v_goal, o) if o.end in ("loiter", "rtl") else None
+    loiter_r = default_loiter_radius_m(v_goal, o, scenario, cruise_m_s) if o.end in ("loiter", "rtl") else None
     if o.end == "loiter":
-        center, signed = loiter_circle(scenario, goal, v_goal, loiter_r)
+        center, signed, run_out = loiter_circle(scenario, goal, v_goal, loiter_r)
+        if run_out is not None:   # the circle is tangent at the end of a straight leg on from the goal
+            out.add(mi.CMD_NAV_WAYPOINT, run_out, param2=float(fit_radius(np.array([loiter_r]))[0]))
+            flown.append(run_out)
+            notes.append(f"no loiter circle of radius {loiter_r:.0f} m fits at the goal: the aircraft flies "
+                         f"{float(np.linalg.norm(run_out - goal)):.0f} m on, then loiters")
         out.add(mi.CMD_NAV_LOITER_UNLIM, center, param3=float(round(signed)))
         return center, loiter_r
     if o.end == "rtl":
@@ -229,7 +234,7 @@ def plan_mission(scenario: Scenario, traj: Trajectory, options: MissionOptions =
             commanded = round(float(speeds[k]), 1)
             out.add(mi.CMD_DO_CHANGE_SPEED, param1=0.0, param2=commanded, param3=-1.0)
     flown += list(sel.points_m)
-    loiter_center, loiter_r = _end(scenario, o, goal, v_goal, out, flown, notes)
+    loiter_center, loiter_r = _end(scenario, o, goal, v_goal, out, flown, notes, cruise)
 
     n_items = len(out.items)
     if n_items > o.max_items:

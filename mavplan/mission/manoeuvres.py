@@ -14,17 +14,31 @@ from mavplan.core.scenario import Scenario
 from mavplan.errors import InputError, UnsafePlanError
 from mavplan.mission.legs import G_M_S2, added_leg_blocker, grown_pieces, ring_clearance, ring_conflict, ring_solid_hit
 from mavplan.mission.options import MissionOptions
+from mavplan.mission.turns import TURN_EFFICIENCY, envelope_roll_limit_deg
 
 LOITER_BANK_DEG = 30.0
 """Bank of the default loiter circle (``default_loiter_radius_m``)."""
 
 
-def default_loiter_radius_m(v_goal_m_s: np.ndarray, options: MissionOptions) -> float:
-    """The loiter radius: ``options.loiter_radius_m``, else v²/(g·tan 30°) at the arrival speed, at least 20 m."""
+def default_loiter_radius_m(v_goal_m_s: np.ndarray, options: MissionOptions, scenario: Scenario | None = None,
+                           cruise_m_s: float = 0.0) -> float:
+    """The loiter radius: ``options.loiter_radius_m``, else v²/(g·tan 30°) at the arrival speed, at least 20 m.
+
+    With a fixed-wing envelope the loiter stays inside it as the plan does: the circle is flown at the faster of
+    the arrival speed and the cruise speed (the loiter's airspeed), with a lateral acceleration of at most
+    min(a_max_x, a_max_y) (a circle turns its acceleration through every direction, so each axis sees all of
+    it) and what ROLL_LIMIT_DEG lets the aircraft hold (``TURN_EFFICIENCY`` · g · tan): a smaller circle is
+    flown wider by ArduPlane, at the roll limit, outside the ring that was checked against the obstacles.
+    """
     if options.loiter_radius_m is not None:
         return float(options.loiter_radius_m)
     v_h = float(np.hypot(v_goal_m_s[0], v_goal_m_s[1]))
-    return float(max(20.0, math.ceil(v_h**2 / (G_M_S2 * math.tan(math.radians(LOITER_BANK_DEG))))))
+    a_lat = G_M_S2 * math.tan(math.radians(LOITER_BANK_DEG))
+    if scenario is not None and scenario.vehicle.has_envelope:
+        v_h = max(v_h, cruise_m_s)
+        held = TURN_EFFICIENCY * G_M_S2 * math.tan(math.radians(envelope_roll_limit_deg(scenario)))
+        a_lat = min(a_lat, held, *scenario.vehicle.a_max_m_s2[:2])
+    return float(max(20.0, math.ceil(v_h**2 / a_lat)))
 
 
 def _horizontal_unit(v: np.ndarray, what: str) -> np.ndarray:
@@ -56,33 +70,59 @@ def lead_in(scenario: Scenario, o: MissionOptions) -> tuple[np.ndarray, float]:
         pts.append(start - u * d + np.array([0.0, 0.0, z - start[2]]))
     return np.array(pts), h_to
 
-def loiter_circle(scenario: Scenario, goal: np.ndarray, v_goal: np.ndarray, radius_m: float) -> tuple[np.ndarray, float]:
-    """Loiter centre (3,) and signed radius (+ clockwise): a circle through the goal, tangent to the arrival."""
+RUN_OUTS = (0.5, 1.0, 2.0, 3.0)
+"""When no loiter circle through the goal fits, straight run-outs of these many radii along the arrival heading are
+tried, each with the circles tangent at its end (the mission gets a waypoint there)."""
+
+
+def _fitting(scenario: Scenario, point: np.ndarray, u: np.ndarray | None, radius_m: float, z: float,
+             boxes: tuple, pieces: tuple) -> tuple[np.ndarray, float] | None:
+    """The clearest circle of ``radius_m`` through ``point`` tangent to ``u`` that meets no grown obstacle."""
+    if u is None:
+        return None
+    right = np.array([u[1], -u[0], 0.0])
+    best = None
+    for center, signed in ((point + right * radius_m, radius_m), (point - right * radius_m, -radius_m)):
+        if ring_conflict(center, radius_m, z, boxes, False) is None and \
+                ring_solid_hit(center, radius_m, z, pieces) is None:
+            clearance = ring_clearance(center, radius_m, z, scenario.obstacles)
+            if best is None or clearance > best[2]:
+                best = (center, signed, clearance)
+    return None if best is None else (best[0], best[1])
+
+
+def loiter_circle(scenario: Scenario, goal: np.ndarray, v_goal: np.ndarray,
+                  radius_m: float) -> tuple[np.ndarray, float, np.ndarray | None]:
+    """Loiter centre (3,), signed radius (+ clockwise) and the run-out waypoint before it (or None).
+
+    In order: a circle through the goal tangent to the arrival (the clearer side); one centred on the goal
+    (its whole disc clear: the aircraft flies out to it); a straight run-out of ``RUN_OUTS`` radii along the
+    arrival heading, clear of every grown obstacle, and a circle tangent at its end.
+    """
     boxes = scenario.inflated_obstacles
     pieces = grown_pieces(scenario)
+    z = goal[2]
     try:
         u = _horizontal_unit(v_goal, "loiter at the goal")
     except InputError:
         u = None
-    candidates: list[tuple[np.ndarray, float, bool]] = []
-    if u is not None:
-        right = np.array([u[1], -u[0], 0.0])
-        candidates += [(goal + right * radius_m, radius_m, False), (goal - right * radius_m, -radius_m, False)]
-    best = None
-    for center, signed, disc in candidates:
-        if ring_conflict(center, radius_m, goal[2], boxes, disc) is None and \
-                ring_solid_hit(center, radius_m, goal[2], pieces) is None:
-            clearance = ring_clearance(center, radius_m, goal[2], scenario.obstacles)
-            if best is None or clearance > best[2]:
-                best = (center, signed, clearance)
-    if best is None and ring_conflict(goal, radius_m, goal[2], boxes, disc=True) is None and \
-            ring_solid_hit(goal, radius_m, goal[2], pieces, disc=True) is None:
-        best = (goal.copy(), radius_m, 0.0)  # no tangent circle fits: centred on the goal, whose disc is clear
-    if best is None:
-        raise UnsafePlanError(
-            f"no loiter circle of radius {radius_m:.0f} m at the goal clears the boxes grown by the safety "
-            f"margin; give a smaller --loiter-radius-m or another --end")
-    return best[0], best[1]
+    found = _fitting(scenario, goal, u, radius_m, z, boxes, pieces)
+    if found is not None:
+        return found[0], found[1], None
+    if ring_conflict(goal, radius_m, z, boxes, disc=True) is None and \
+            ring_solid_hit(goal, radius_m, z, pieces, disc=True) is None:
+        return goal.copy(), radius_m, None  # no tangent circle fits: centred on the goal, whose disc is clear
+    for k in RUN_OUTS if u is not None else ():
+        end = goal + u * (k * radius_m)
+        if added_leg_blocker(scenario, goal, end, pieces) is not None:
+            break  # a longer run-out passes the same obstacle
+        found = _fitting(scenario, end, u, radius_m, z, boxes, pieces)
+        if found is not None:
+            return found[0], found[1], end
+    raise UnsafePlanError(
+        f"no loiter circle of radius {radius_m:.0f} m at the goal (or after a straight run-out of up to "
+        f"{RUN_OUTS[-1]:g} radii) clears the obstacles grown by the safety margin; give a smaller "
+        f"--loiter-radius-m or another --end")
 
 def landing_approach(scenario: Scenario, goal: np.ndarray, o: MissionOptions) -> tuple[np.ndarray, np.ndarray]:
     """Approach point and landing point (ENU, each (3,)): landing at home, heading chosen to clear the boxes.

@@ -119,3 +119,20 @@ def test_envelope_legs_are_half_a_second_unless_the_user_gives_a_spacing():
     assert (given.spacing_s, given.envelope_spacing_s) == (2.0, 2.0)
     assert longest_leg_s(scenario, given) > 1.0
     assert MissionOptions(spacing_s=0, envelope_spacing_s=0).leg_spacing_s(True) is None
+
+
+def test_the_loiter_after_the_goal_stays_inside_the_envelope():
+    """With an envelope the default loiter circle asks no more lateral acceleration than min(a_max_x, a_max_y) and
+    than ROLL_LIMIT_DEG holds (TURN_EFFICIENCY g tan): ArduPlane flies a tighter circle wider, off the checked ring."""
+    scenario, traj = _enveloped(speed=16.0)
+    build = plan_mission(scenario, traj)
+    p = dict(build.mission.params)
+    r = p["WP_LOITER_RAD"]
+    v = max(16.0, p["AIRSPEED_CRUISE"])
+    held = TURN_EFFICIENCY * G_M_S2 * math.tan(math.radians(p["ROLL_LIMIT_DEG"]))
+    assert v**2 / r <= min(2.0, held) + 1e-9
+    assert v**2 / r > 0.9 * min(2.0, held)     # not needlessly wide either
+    point_mass = dataclasses.replace(scenario, vehicle=dataclasses.replace(
+        scenario.vehicle, airspeed_min_m_s=None, airspeed_max_m_s=None, climb_rate_max_m_s=None,
+        sink_rate_max_m_s=None, bank_max_deg=None))
+    assert dict(plan_mission(point_mass, traj).mission.params)["WP_LOITER_RAD"] < r   # the paper's 30° circle

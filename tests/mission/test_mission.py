@@ -564,9 +564,27 @@ def test_loiter_circle_and_landing_keep_clear_of_a_cylinder():
     other = cylinder((np.array(moved.loiter_center_m) * 2 - goal)[:2], 3.0, 0.0, 60.0)  # both sides blocked:
     both = plan_mission(dataclasses.replace(scenario, solids=(mast, other)), traj)
     np.testing.assert_allclose(both.loiter_center_m, goal)  # the last resort, centred on the goal (disc clear)
-    with pytest.raises(UnsafePlanError, match="no loiter circle"):  # and a mast inside that disc: none fits
-        inside = cylinder((goal + 0.5 * (centre - goal))[:2], 3.0, 0.0, 60.0)
-        plan_mission(dataclasses.replace(scenario, solids=(mast, other, inside)), traj)
+    # and a mast inside that disc: the aircraft flies straight on from the goal and loiters beyond the masts
+    inside = cylinder((goal + 0.5 * (centre - goal))[:2], 3.0, 0.0, 60.0)
+    masts = (mast, other, inside)
+    ahead = plan_mission(dataclasses.replace(scenario, solids=masts), traj)
+    items = ahead.mission.items
+    assert items[-1].command == mi.CMD_NAV_LOITER_UNLIM and items[-2].command == mi.CMD_NAV_WAYPOINT
+    run_out, c = np.array(ahead.flown_m[-1]), np.array(ahead.loiter_center_m)
+    r = float(np.linalg.norm(run_out[:2] - c[:2]))
+    assert r == pytest.approx(abs(items[-1].param3), abs=0.6) and np.linalg.norm(run_out - goal) > 1.0
+    u = np.asarray(traj.vel_m_s[traj.arrival_step][:2], float)
+    d = run_out[:2] - goal[:2]
+    assert float(u[0] * d[1] - u[1] * d[0]) == pytest.approx(0.0, abs=1e-6)   # straight on
+    reach = scenario.planner.safety_margin_m + 3.0
+    for m in masts:   # the ring keeps the margin from each mast; the run-out leg too
+        axis = np.asarray(m.center_m, float)
+        assert abs(float(np.linalg.norm(axis - c[:2])) - r) > reach
+        t = np.clip(np.dot(axis - goal[:2], run_out[:2] - goal[:2]) / np.sum((run_out[:2] - goal[:2]) ** 2), 0, 1)
+        assert np.linalg.norm(goal[:2] + t * (run_out[:2] - goal[:2]) - axis) > reach
+    with pytest.raises(UnsafePlanError, match="no loiter circle"):  # a mast just ahead too: none fits
+        block = cylinder((goal[:2] + u / np.linalg.norm(u) * 0.3 * r), 3.0, 0.0, 60.0)
+        plan_mission(dataclasses.replace(scenario, solids=(*masts, block)), traj)
     home_mast = cylinder((0.0, 0.0), 3.0, 0.0, 60.0, name="home-mast")  # on the touchdown point
     with pytest.raises(UnsafePlanError, match="no straight landing approach"):
         plan_mission(dataclasses.replace(scenario, solids=(home_mast,)), traj, MissionOptions(end="land"))
