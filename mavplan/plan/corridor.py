@@ -270,8 +270,9 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, **kw
 
 
 class _Scan:
-    """Corridor plans at several arrival steps K, the cheapest kept: a local search over K from the arrival
-    step of the plan without the limit (which cannot brake as that plan does, so it often arrives sooner).
+    """Corridor plans at several arrival steps K, the cheapest kept: the arrival step of the plan without the
+    limit, the step its path reaches at the start speed and the one halfway (a plan that cannot brake as that
+    plan does often arrives sooner), then a local search over K around the cheapest.
 
     At each K the start plans are the best plans arriving at K of the relaxed problem (the limit kept only as
     the speed profile it implies, ``mavplan.plan.envelope.relaxed``) and, when it has none, of the problem without
@@ -301,6 +302,12 @@ class _Scan:
             return None
         centre = int(free.arrival_step)
         self.try_step(centre, free.acc)
+        pos, vel = integrate(self.scenario, free.acc)  # the step the plan's path reaches at the start speed
+        length = float(np.sum(np.hypot(*np.diff(pos[:centre + 1, :2], axis=0).T)))
+        k_est = length / max(float(np.hypot(*vel[0, :2])), 1e-6) / self.scenario.planner.dt_s
+        for f in (1.0, 0.5):
+            self.try_step(min(self.steps, key=lambda k: abs(k - (centre + f * (k_est - centre)))))
+        centre = min(self.tried, key=lambda k: (self.tried[k], abs(k - centre)))
         stride = SCAN_STRIDE
         while stride >= 1 and time.monotonic() < self.deadline():
             for K in (centre - stride, centre + stride):
