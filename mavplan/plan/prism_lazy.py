@@ -46,6 +46,10 @@ FAST_ROUND_S = 1.0
 """Each round adds the obstacle the optimum gets deepest into; after a solve faster than ``FAST_ROUND_S`` twice as
 many as last time (at most ``MAX_ADD``).  One at a time keeps each MILP small: at 1 km, HiGHS proves one piece
 in about 2 s, four at once not in 40 s, while four one by one took 30 s."""
+STEP_WINDOW: int | None = 2
+"""A piece joins the MILP only at the steps that entered it and this many either side (more join when they
+enter it too); None: at every step its reach touches.  Fewer rows relax the problem the same way fewer obstacles
+do, and keep the MILPs small."""
 CUTOFF_SLACK = 1e-6
 """The MILPs keep the plans that cost at most the known plan's cost times 1 + this."""
 
@@ -84,6 +88,18 @@ class Grown:
         for i in np.nonzero(cand)[0]:
             if np.any(self.shapes[i].contains(pts, tol_m=tol_m)):
                 out.add(int(i))
+        return out
+
+    def entered_steps(self, traj: Trajectory, tol_m: float = POS_TOL_M, arcs: bool = True) -> dict[int, set[int]]:
+        """Per obstacle entered, the steps that enter it: a step itself, or (``arcs``) the arc after it (the
+        points of ``plan_points``: both its steps)."""
+        n = traj.acc_m_s2.shape[0]
+        pts = plan_points(traj) if arcs else traj.pos_m
+        step_of = [[k] for k in range(n + 1)] + [[k, k + 1] for _ in ARC_SAMPLES for k in range(n)]
+        out: dict[int, set[int]] = {}
+        for i in self.entered(pts, tol_m):
+            inside = np.nonzero(self.shapes[i].contains(pts, tol_m=tol_m))[0]
+            out[i] = {k for p in inside for k in step_of[p]}
         return out
 
     def deepest(self, idx: set[int], pts_m: np.ndarray, count: int) -> set[int]:
@@ -159,15 +175,19 @@ def cost_bounds(scenario: Scenario, cost: float) -> StepBounds:
 
 
 def subset_model(scenario: Scenario, grown: Grown, chosen: set[int], steps: tuple[int, ...],
-                 cuts: "Rules", lower: float, cost: float = np.inf) -> Subset:
+                 cuts: "Rules", lower: float, cost: float = np.inf, windows: dict[int, set[int]] | None = None
+                 ) -> Subset:
     """The tightened MILP of ``mavplan.plan.model`` over the boxes in ``chosen``, the rows of the pieces in
     ``chosen`` (``add_solids``), the between-step rules of ``cuts`` and the two valid cost rows (``lower``: a
     bound proved for the full problem).  ``cost``: only plans that cost at most this are kept (``cost_bounds``).
+    ``windows``: a piece's steps, when only those must avoid it (a box is avoided at every step).
     Raises ``ValueError`` as ``milp.build`` / ``add_solids`` do (with ``cost``: no such plan costs that little)."""
     keys = [grown.keys[i] for i in sorted(chosen)]
     boxes = [k[1] for k in keys if k[0] == "box"]
     where = {b: i for i, b in enumerate(boxes)}
-    pieces = frozenset((k[1], k[2]) for k in keys if k[0] == "piece")
+    win = windows or {}
+    pieces = {(grown.keys[i][1], grown.keys[i][2]): (frozenset(win[i]) if i in win else None)
+              for i in sorted(chosen) if grown.keys[i][0] == "piece"}
     sub = replace(scenario, obstacles=tuple(scenario.obstacles[b] for b in boxes), solids=())
     model = milp.build(sub, "mavplan", bounds=cost_bounds(scenario, cost), arrival_steps=steps, intersample=frozenset((k, where[b]) for k, b in cuts.box),
                        arc_cuts=frozenset(cuts.arc))
@@ -217,6 +237,7 @@ def lazy_solve(scenario: Scenario, steps: tuple[int, ...], grown: Grown, chosen:
     every plan of the full problem that costs that little is one of the MILP's, so the full optimum is at least
     min(C, the MILP's bound), and C itself when the MILP has no plan at all."""
     chosen = set(chosen)
+    windows: dict[int, set[int]] = {}  # the steps at which a chosen piece is avoided (absent: every step)
     rules = Rules()
     out = LazyResult(best, lower)
     boxes_only = replace(scenario, solids=())
@@ -231,7 +252,8 @@ def lazy_solve(scenario: Scenario, steps: tuple[int, ...], grown: Grown, chosen:
             break
         cutoff = np.inf if out.plan is None else out.plan.objective * (1 + CUTOFF_SLACK) + 1e-9
         try:
-            sub = subset_model(scenario, grown, chosen, steps, rules, out.bound, cutoff)
+            sub = subset_model(scenario, grown, chosen, steps, rules, out.bound, cutoff,
+                               windows if STEP_WINDOW is not None else None)
         except ValueError as exc:
             _no_plan(out, rules, str(exc))
             break
@@ -259,8 +281,9 @@ def lazy_solve(scenario: Scenario, steps: tuple[int, ...], grown: Grown, chosen:
             break
         traj = solve.to_trajectory(scenario, sub.model, res, "feasible", 0.0)
         pts = plan_points(traj)
-        new = grown.entered(pts) - chosen
-        if not grown.entered(traj.pos_m) - chosen:  # a plan of the full step-wise problem: check between steps
+        missing = _missing(grown.entered_steps(traj), chosen, windows)
+        at_steps = _missing(grown.entered_steps(traj, arcs=False), chosen, windows)
+        if not at_steps:  # a plan of the full step-wise problem: check between steps
             rep = verify.verify(boxes_only, traj)
             problems, cuts = plan_problems(scenario.solids, d, traj.pos_m, traj.vel_m_s, traj.acc_m_s2, traj.dt_s,
                                            first_index=len(scenario.obstacles))
@@ -285,18 +308,44 @@ def lazy_solve(scenario: Scenario, steps: tuple[int, ...], grown: Grown, chosen:
                 rules.solid |= fresh[2]
                 out.rule_rounds += 1
                 chosen |= {grown.index(("box", b)) for _, b in fresh[0]}
-                chosen |= {grown.index(("piece", s, j)) for _, s, j in fresh[2]}
+                for k, s, j in fresh[2]:
+                    i = grown.index(("piece", s, j))
+                    _widen(grown, windows, chosen, i, {k, k + 1}, scenario.planner.n_steps)
         if res.status != "optimal":
             out.why = "time is up"
             _say(progress, rnd, out, len(chosen), len(grown.keys))
             break
         add = min(2 * add, MAX_ADD) if res.time_s < FAST_ROUND_S else 1
-        picked = grown.deepest(new, pts, add)
-        chosen |= picked
+        fresh_obst = {i for i in missing if i not in chosen}
+        picked = grown.deepest(fresh_obst, pts, add)
+        for i, ks in missing.items():  # steps of chosen pieces that entered them, and the new pieces
+            if i in chosen or i in picked:
+                _widen(grown, windows, chosen, i, ks, scenario.planner.n_steps)
         _say(progress, rnd, out, len(chosen), len(grown.keys), added=len(picked))
     else:
         out.why = f"{MAX_ROUNDS} rounds"
     return out
+
+
+def _missing(entered: dict[int, set[int]], chosen: set[int], windows: dict[int, set[int]]) -> dict[int, set[int]]:
+    """Of the obstacles and steps that entered them, those the MILP did not keep out."""
+    out = {}
+    for i, ks in entered.items():
+        miss = ks if i not in chosen else (ks - windows[i] if i in windows else set())
+        if miss:
+            out[i] = miss
+    return out
+
+
+def _widen(grown: Grown, windows: dict[int, set[int]], chosen: set[int], i: int, steps: set[int], n: int) -> None:
+    """Keep obstacle ``i`` out at ``steps`` and ``STEP_WINDOW`` steps either side (a box, at every step)."""
+    if STEP_WINDOW is None or grown.keys[i][0] == "box" or (i in chosen and i not in windows):
+        chosen.add(i)
+        return
+    chosen.add(i)
+    w = windows.setdefault(i, set())
+    for k in steps:
+        w.update(range(max(0, k - STEP_WINDOW), min(n, k + STEP_WINDOW) + 1))
 
 
 def _no_plan(out: LazyResult, rules: Rules, why: str) -> None:

@@ -40,10 +40,11 @@ def _bulge(normals: np.ndarray, amax: np.ndarray, dt: float) -> np.ndarray:
 
 
 def add_solids(scenario: Scenario, model: milp.Model, intersample: frozenset[tuple[int, int, int]] = frozenset(),
-               pieces: frozenset[tuple[int, int]] | None = None) -> tuple[milp.Model, list]:
+               pieces: dict[tuple[int, int], frozenset[int] | None] | None = None) -> tuple[milp.Model, list]:
     """``model`` with the avoidance rows of the solids' grown pieces, and the (k, solid, piece) inter-sample rows.
 
-    ``pieces``: the (solid, piece) pairs to avoid (None: all of them); leaving pieces out relaxes the problem.
+    ``pieces``: the (solid, piece) pairs to avoid, each at the steps given (None: at every step), None: all of
+    them; leaving pieces or steps out relaxes the problem.
     Returns (the extended model, per binary added: (its steps, the face normal (3,), the offset, its group)).
     Raises ``ValueError`` when a step can reach no face of a piece it must avoid (then no plan exists within the
     bounds).
@@ -102,10 +103,11 @@ def add_solids(scenario: Scenario, model: milp.Model, intersample: frozenset[tup
         for j, piece in enumerate(solid.pieces):
             if pieces is not None and (s, j) not in pieces:
                 continue
+            at = None if pieces is None else pieces[(s, j)]
             normals, offs = piece.inflated(d).faces
             plo, phi = piece.inflated(d).bounds_m
             near = np.nonzero(np.all((hi > plo) & (lo < phi), axis=1))[0]
-            for k in near:
+            for k in near if at is None else [k for k in near if k in at]:
                 avoid((int(k),), normals, offs, name)
     for k, s, j in sorted(intersample):
         if k + 1 > n:

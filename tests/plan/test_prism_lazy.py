@@ -59,7 +59,10 @@ def _lazy(s, best=None, lower: float = 0.0, limit_s: float = 60.0):  # noqa: ANN
                                  time.monotonic() + limit_s, boxes.Progress(True), 100_000)
 
 
-def test_the_lazy_bound_equals_the_full_milps_optimum_and_its_plan_is_verified(rotated) -> None:  # noqa: ANN001
+@pytest.mark.parametrize("window", [prism_lazy.STEP_WINDOW, None, 0])
+def test_the_lazy_bound_equals_the_full_milps_optimum_and_its_plan_is_verified(rotated, window,  # noqa: ANN001
+                                                                               monkeypatch) -> None:
+    monkeypatch.setattr(prism_lazy, "STEP_WINDOW", window)  # pieces at a few steps, at all, or at the entered ones
     s, opt = rotated
     out = _lazy(s)
     assert out.plan is not None and out.rule_rounds == 0  # no between-step rule: the step-wise optimum is safe
