@@ -99,6 +99,7 @@ def test_the_relaxed_bound_is_never_above_the_models_optimum_nor_a_corridor_plan
         assert corridor.along_ok(s, res.acc)
         assert relaxed.lower_bound <= res.objective * (1 + 1e-6) + 1e-6
         assert res.lower_bound <= res.objective + 1e-9
+    assert res.lower_bound <= model.objective * (1 + 1e-6) + 1e-6  # the reported bound bounds the model too
 
 
 @pytest.mark.parametrize("dt_s", [0.5, 0.25])
