@@ -121,21 +121,20 @@ def force_faces(scenario: Scenario, lo: np.ndarray, hi: np.ndarray) -> bool | No
     True: some bound changed; False: none did; None: some step cannot avoid some box (or the bounds are empty).
     """
     changed = False
-    boxes = scenario.inflated_obstacles
-    for k in range(lo.shape[0]):
-        for box in boxes:
-            faces = open_faces(box, lo[k], hi[k])
-            if faces is None:
-                continue
-            if not faces:
-                return None
-            if len(faces) == 1:
-                i, sg = FACES[faces[0]]
-                if sg > 0:
-                    lo[k, i] = box.max_m[i]
-                else:
-                    hi[k, i] = box.min_m[i]
-                changed = True
+    for box in scenario.inflated_obstacles:  # per box, every step at once (a step's bounds are its own)
+        bmin, bmax = np.asarray(box.min_m, float), np.asarray(box.max_m, float)
+        beyond = np.any((lo >= bmax) | (hi <= bmin), axis=1)  # (N+1,) every point beyond a face already
+        reach = np.concatenate([hi >= bmax, lo <= bmin], axis=1)[:, [0, 3, 1, 4, 2, 5]]  # (N+1, 6) in FACES order
+        count = np.sum(reach, axis=1)
+        if np.any(~beyond & (count == 0)):
+            return None
+        for k in np.nonzero(~beyond & (count == 1))[0]:
+            i, sg = FACES[int(np.argmax(reach[k]))]
+            if sg > 0:
+                lo[k, i] = bmax[i]
+            else:
+                hi[k, i] = bmin[i]
+            changed = True
     if np.any(lo > hi + 1e-9):
         return None
     return changed

@@ -16,6 +16,8 @@ node's sector rows.
 
 from __future__ import annotations
 
+import math
+
 import highspy
 import numpy as np
 
@@ -25,6 +27,11 @@ from mavplan.plan.bounds import StepBounds, initial_state
 from mavplan.plan.layout import AxesLayout, Rows
 from mavplan.plan.model import arc_cut_rows, dynamics_rows, new_highs
 
+ABOVE = "above"
+"""``_solve``'s answer when the dual simplex proved the least cost above the objective bound set."""
+MEMO_BYTES = 5e7
+"""``AxisLP`` remembers its answers (an LP is fixed by the bounds the node tightened: nodes in different subtrees
+share an axis's bounds often) up to about this many bytes of solutions."""
 LAZY_TOL = 1e-7
 """A position or velocity bound of ``AxisLP`` broken by more than this (HiGHS's primal feasibility tolerance)
 becomes a row of its LP."""
@@ -178,6 +185,9 @@ class AxisLP:
         h.changeColsCost(2 * n, np.arange(2 * n, dtype=np.int32), np.ones(2 * n))
         self.h = h
         self.keys: list[tuple[str, int]] = []  # per row of the model: ("p", k), ("v", k) or ("arc", index)
+        self._cutoff = math.inf
+        self._memo: dict[tuple[bytes, bytes, bytes], tuple] = {}  # the tight bounds -> the answer, oldest first
+        self._memo_max = max(1000, int(MEMO_BYTES / (8 * (4 * n + 2))))
         if axis == 2:
             for c, (k, t, sign) in enumerate(sorted(arc_cuts)):
                 bound = pl.floor_z_m if sign > 0 else pl.ceiling_z_m
@@ -212,10 +222,15 @@ class AxisLP:
         np.cumsum(self.dt * dv[:-1] + 0.5 * self.dt * self.dt * a, out=dp[1:])
         return dp, dv
 
-    def relax(self, lo: np.ndarray, hi: np.ndarray, sectors: tuple = ()):  # noqa: ANN201
+    def relax(self, lo: np.ndarray, hi: np.ndarray, sectors: tuple = (), cutoff: float = math.inf):  # noqa: ANN201
         """Least cost within position bounds lo, hi (N+1,) or (N+1, 1): (cost, solution x (n_cols,)), None when
-        infeasible, (0, None) when HiGHS could not decide (as ``NodeLP.relax``; ``sectors`` must be empty)."""
+        infeasible or when its least cost is above ``cutoff`` (the dual simplex stops as soon as it proves that:
+        the search prunes such a node anyway), (0, None) when HiGHS could not decide (as ``NodeLP.relax``;
+        ``sectors`` must be empty)."""
         assert not sectors, "AxisLP has no heading sectors"
+        if cutoff != self._cutoff:
+            self.h.setOptionValue("objective_bound", float(cutoff) if math.isfinite(cutoff) else math.inf)
+            self._cutoff = cutoff
         inf = highspy.kHighsInf
         lo = np.asarray(lo, float).reshape(-1)
         hi = np.maximum(np.asarray(hi, float).reshape(-1), lo)
@@ -224,7 +239,29 @@ class AxisLP:
         lo_r, hi_r = lo - self.cp, hi - self.cp
         lo_r[lo < -1e29] = -inf
         hi_r[hi > 1e29] = inf
-        tight = set((np.nonzero((lo[1:] > self.base_lo[1:] + 1e-9) | (hi[1:] < self.base_hi[1:] - 1e-9))[0] + 1).tolist())
+        tight_idx = np.nonzero((lo[1:] > self.base_lo[1:] + 1e-9) | (hi[1:] < self.base_hi[1:] - 1e-9))[0] + 1
+        key = (tight_idx.tobytes(), lo[tight_idx].tobytes(), hi[tight_idx].tobytes())
+        known = self._memo.get(key)
+        if known is not None:
+            if known[0] == "optimal":
+                return known[1]
+            if known[0] == "infeasible" or cutoff <= known[1]:
+                return None
+        r = self._relax(lo, hi, lo_r, hi_r, set(tight_idx.tolist()), cutoff)
+        if len(self._memo) >= self._memo_max:
+            self._memo.pop(next(iter(self._memo)))
+        if r is ABOVE:
+            self._memo[key] = ("above", cutoff)
+            return None
+        if r is None:
+            self._memo[key] = ("infeasible", None)
+        elif r[1] is not None:
+            self._memo[key] = ("optimal", r)
+        return r
+
+    def _relax(self, lo: np.ndarray, hi: np.ndarray, lo_r: np.ndarray, hi_r: np.ndarray, tight: set[int],
+               cutoff: float):  # noqa: ANN202
+        """``relax`` with HiGHS: ``ABOVE`` when the least cost is above ``cutoff``."""
         keep = [key[0] != "p" or key[1] in tight for key in self.keys]
         if not all(keep):
             drop = np.asarray([r for r, kp in enumerate(keep) if not kp], np.int32)
@@ -240,7 +277,7 @@ class AxisLP:
             self.h.changeRowsBounds(len(rs), rs, lo_r[ks], hi_r[ks])
         while True:
             r = _solve(self.h)
-            if r is None or r[1] is None:
+            if r is None or r is ABOVE or r[1] is None:
                 return r
             x = r[1]
             a = x[:self.n] - x[self.n:]
@@ -256,8 +293,8 @@ class AxisLP:
 
 
 def _solve(h):  # noqa: ANN001, ANN202
-    """Run HiGHS warm: (cost, x) when optimal, None when infeasible, (0, None) when it cannot decide, even from
-    scratch."""
+    """Run HiGHS warm: (cost, x) when optimal, None when infeasible, ``ABOVE`` when its objective bound stopped
+    it, (0, None) when it cannot decide, even from scratch."""
     for _attempt in range(2):
         h.run()
         st = h.getModelStatus()
@@ -265,5 +302,7 @@ def _solve(h):  # noqa: ANN001, ANN202
             return float(h.getInfo().objective_function_value), np.asarray(h.getSolution().col_value, float)
         if st == highspy.HighsModelStatus.kInfeasible:  # the simplex proves it with a dual ray
             return None
+        if st == highspy.HighsModelStatus.kObjectiveBound:  # a dual objective above the bound set
+            return ABOVE
         h.clearSolver()  # numerical trouble: retry from scratch
     return 0.0, None

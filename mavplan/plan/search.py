@@ -193,8 +193,9 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         else:
             costs, xs, xy = list(parent.costs), list(parent.xs), parent.xy
         sep = [i for i in redo if not (sectors and i < 2)]  # with sectors only the x/y LP knows the node
+        cut = ub - rel_gap * max(abs(ub), 1e-9)  # a node whose bound reaches this is pruned
         for i in sep:
-            r = lps[i].relax(lo[:, i], hi[:, i])
+            r = lps[i].relax(lo[:, i], hi[:, i], cutoff=cut - sum(costs[j] for j in range(3) if j != i))
             if r is None:
                 return None
             costs[i], xs[i] = r
@@ -293,13 +294,29 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
                     children.append(child)
             return children
         box = boxes[b]
-        ks = (k,) if kind == "step" else (k, k + 1)
+        if kind == "step":  # disjoint children: the faces of an axis, then those of the next with the step kept
+            # within the box's extent on the axes before (the parent's step is inside it, so those LPs keep
+            # their optima and the children still cover the node)
+            lo_in, hi_in = node.lo.copy(), node.hi.copy()
+            for i in range(3):  # (measured: any other order of the axes gave more nodes)
+                for sg in (1, -1):
+                    lo, hi = lo_in.copy(), hi_in.copy()
+                    if sg > 0:
+                        lo[k, i] = max(lo[k, i], box.max_m[i])
+                    else:
+                        hi[k, i] = min(hi[k, i], box.min_m[i])
+                    if lo[k, i] > hi[k, i] + 1e-9:
+                        continue
+                    child = evaluate(node.K, lo, hi, node.sectors, node, (i,))
+                    if child is not None:
+                        children.append(child)
+                lo_in[k, i] = max(lo_in[k, i], box.min_m[i])
+                hi_in[k, i] = min(hi_in[k, i], box.max_m[i])
+            return children
+        ks = (k, k + 1)
         for s, (i, sg) in enumerate(FACES):
             lo, hi = node.lo.copy(), node.hi.copy()
-            if kind == "step":
-                face = box.max_m[i] if sg > 0 else box.min_m[i]
-            else:
-                face = segment_face(scenario, b, s)
+            face = segment_face(scenario, b, s)
             for kk in ks:
                 if sg > 0:
                     lo[kk, i] = max(lo[kk, i], face)
