@@ -42,6 +42,12 @@ MISSION_ERROR = 1
 MISSION_INVALID_SEQUENCE = 13
 MISSION_DENIED = 14
 MISSION_OPERATION_CANCELLED = 15
+MISSION_NO_SPACE = 4
+BOOT_WAIT_S = 3.0
+"""ArduPilot answers every MISSION_COUNT with MAV_MISSION_NO_SPACE until ``AP_Mission::init`` has run (the item
+limit of ``MissionItemProtocol::handle_mission_count`` is 0 before): seen in ArduPlane 4.6.2 SITL, whose heartbeat
+starts while its boot still waits for the GCS connection.  A NO_SPACE to the count is tried once more after this
+long before it counts as the vehicle's answer."""
 
 #: MAV_MISSION_RESULT → (name, what it means for the user).  Every result has its own message.
 MISSION_RESULTS: dict[int, tuple[str, str]] = {
@@ -110,9 +116,10 @@ class SendFailed(LinkError):
 class MissionRefused(LinkError):
     """Internal: the vehicle answered with an error MISSION_ACK (``result``)."""
 
-    def __init__(self, message: str, result: int) -> None:
+    def __init__(self, message: str, result: int, at_count: bool = False) -> None:
         super().__init__(message)
         self.result = result
+        self.at_count = at_count   # the answer to MISSION_COUNT, before any item was requested
 
 
 @dataclass(frozen=True)
@@ -162,8 +169,8 @@ def _mtype(msg: Any) -> int:
     return int(getattr(msg, "mission_type", 0) or 0)
 
 
-def _nack(what: str, result: int, where: str) -> MissionRefused:
-    return MissionRefused(f"{what}: the vehicle refused {where}: {result_text(result)}", result)
+def _nack(what: str, result: int, where: str, at_count: bool = False) -> MissionRefused:
+    return MissionRefused(f"{what}: the vehicle refused {where}: {result_text(result)}", result, at_count)
 
 
 def _send(link: VehicleLink, msg: Any, what: str, where: str) -> None:
@@ -276,7 +283,7 @@ def upload_items(link: VehicleLink, items: tuple[MissionItem, ...], mission_type
                                      f"{result_text(result)}: it has no upload open any more (rebooted or "
                                      f"timed out)")
             where = "the item count" if highest < 0 else f"item {max(highest, 0)}/{n}"
-            raise _nack(what, result, where)
+            raise _nack(what, result, where, at_count=highest < 0)
 
 
 def download_items(link: VehicleLink, mission_type: int, timeouts: Timeouts = Timeouts(),
@@ -382,14 +389,25 @@ def clear_items(link: VehicleLink, mission_type: int, timeouts: Timeouts = Timeo
 
 def with_attempts(fn: Callable[[], Any], timeouts: Timeouts, log: Callable[[str], None] | None = None) -> Any:
     """Run a transfer up to ``timeouts.attempts`` times while it fails by silence or the vehicle's own
-    timeout (OPERATION_CANCELLED); any other NACK is final."""
-    for attempt in range(1, timeouts.attempts + 1):
+    timeout (OPERATION_CANCELLED); a NO_SPACE to the item count once more after ``BOOT_WAIT_S`` (a vehicle still
+    booting); any other NACK is final."""
+    waited = False
+    attempt = 1
+    while True:
         try:
             return fn()
         except (TransferFailed, MissionRefused) as exc:
+            if isinstance(exc, MissionRefused) and exc.result == MISSION_NO_SPACE and exc.at_count and not waited:
+                waited = True
+                if log:
+                    log(f"{exc}; ArduPilot answers so until its mission storage is ready after a boot: trying "
+                        f"again in {BOOT_WAIT_S:g} s")
+                time.sleep(BOOT_WAIT_S)
+                continue
             if isinstance(exc, MissionRefused) and exc.result != MISSION_OPERATION_CANCELLED:
                 raise
-            if attempt == timeouts.attempts:
+            if attempt >= timeouts.attempts:
                 raise
             if log:
                 log(f"{exc}; starting over (attempt {attempt + 1}/{timeouts.attempts})")
+            attempt += 1

@@ -3,6 +3,7 @@ vehicle (which stores through ``mavplan.link.ardupilot_storage``) and on the wri
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -10,6 +11,7 @@ import pytest
 
 from mavplan.cli import main
 from mavplan.io.qgc_plan import YAW_PARAM4_COMMANDS, write_plan
+from mavplan.io.wpl import write_waypoints
 from mavplan.link import ardupilot_storage as aps
 from mavplan.link.testing.fake_vehicle import FakeVehicle, FakeVehicleConfig
 from mavplan.mission.build import build_mission
@@ -59,3 +61,16 @@ def test_envelope_parm_airspeed_min_is_a_whole_number(tmp_path, capsys):
     values = dict(line.split()[:2] for line in parm.read_text().splitlines() if line and not line.startswith("#"))
     assert float(values["AIRSPEED_MIN"]).is_integer()
     assert float(values["AIRSPEED_MAX"]).is_integer()
+
+
+def test_an_upload_to_a_vehicle_still_booting_waits_for_its_mission_storage(tmp_path, paper_plan_of, capsys):
+    # SITL 4.6.2 just started: heartbeats, then MAV_MISSION_NO_SPACE to a 52-item count (AP_Mission::init had
+    # not run); the same upload a few seconds later verified.  mavplan tries a NO_SPACE count once more.
+    path = tmp_path / "p2.waypoints"
+    path.write_text(write_waypoints(build_mission(*paper_plan_of(2))))
+    with FakeVehicle.tcp(dataclasses.replace(QUICK, storage_ready_after_s=1.5)) as vehicle:
+        assert main(["upload", str(path), "--to", vehicle.url, *FAST]) == 0
+        assert "mission storage is ready" in capsys.readouterr().err
+    with FakeVehicle.tcp(dataclasses.replace(QUICK, max_items=10)) as vehicle:   # a real NO_SPACE stays one
+        assert main(["upload", str(path), "--to", vehicle.url, *FAST]) == 6
+        assert "does not fit in the vehicle's mission storage" in capsys.readouterr().err.splitlines()[-1]

@@ -68,6 +68,7 @@ class FakeVehicleConfig:
     cancel_after_s: float = 8.0
     legacy_request: bool = True
     max_items: int = 724
+    storage_ready_after_s: float = 0.0   # NO_SPACE to every count until then (ArduPlane 4.6.2 SITL just booted)
     nack_result: int | None = None
     nack_at_seq: int = 0
     nack_mission_type: int = MISSION_TYPE_MISSION
@@ -300,7 +301,7 @@ class FakeVehicle(TimesyncAndParamList):
             self.nacks_sent += 1
             self._ack(peer, self.cfg.nack_result, mtype)
             return
-        if count > self.cfg.max_items:
+        if count > self.cfg.max_items or time.monotonic() - self._boot < self.cfg.storage_ready_after_s:
             self._ack(peer, NO_SPACE, mtype)
             return
         self.receiving = False
