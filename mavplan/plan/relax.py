@@ -204,6 +204,18 @@ class AxisLP:
         j = np.arange(self.n)
         return np.where(j < k, self.dt * self.dt * (k - j - 0.5), 0.0)
 
+    def _add_pos(self, ks: list[int], lo_r: np.ndarray, hi_r: np.ndarray) -> None:
+        """Add the position rows of steps ``ks`` (bounds lo_r, hi_r (N+1,) of p − cp) in one call."""
+        if not ks:
+            return
+        dt2, n = self.dt * self.dt, self.n
+        idx = [np.r_[0:k, n:n + k] for k in ks]
+        vals = [np.concatenate([w := dt2 * (k - 0.5 - np.arange(k)), -w]) for k in ks]
+        starts = np.cumsum([0] + [len(i) for i in idx[:-1]]).astype(np.int32)
+        self.h.addRows(len(ks), lo_r[ks], hi_r[ks], int(sum(len(i) for i in idx)), starts,
+                       np.concatenate(idx).astype(np.int32), np.concatenate(vals))
+        self.keys.extend(("p", k) for k in ks)
+
     def _vel_coef(self, k: int) -> np.ndarray:
         return np.where(np.arange(self.n) < k, self.dt, 0.0)
 
@@ -268,8 +280,7 @@ class AxisLP:
             self.h.deleteRows(len(drop), drop)
             self.keys = [key for key, kp in zip(self.keys, keep) if kp]
         have = {key[1] for key in self.keys if key[0] == "p"}
-        for k in sorted(tight - have):
-            self._add(("p", k), self._pos_coef(k), lo_r[k], hi_r[k])
+        self._add_pos(sorted(tight - have), lo_r, hi_r)
         rows = [(r, key[1]) for r, key in enumerate(self.keys) if key[0] == "p"]
         if rows:
             rs = np.asarray([r for r, _ in rows], np.int32)
@@ -286,8 +297,7 @@ class AxisLP:
             bad_v = np.nonzero((dv < self.dv_lo - LAZY_TOL) | (dv > self.dv_hi + LAZY_TOL))[0]
             if not bad_p.size and not bad_v.size:
                 return r[0], np.concatenate([self.cp + dp, self.v0 + dv, x])
-            for k in bad_p.tolist():
-                self._add(("p", k), self._pos_coef(k), lo_r[k], hi_r[k])
+            self._add_pos(bad_p.tolist(), lo_r, hi_r)
             for k in bad_v.tolist():
                 self._add(("v", k), self._vel_coef(k), self.dv_lo[k], self.dv_hi[k])
 

@@ -107,15 +107,15 @@ def _violation(scenario: Scenario, boxes_lohi: list[tuple[np.ndarray, np.ndarray
     """The worst offence of positions and velocities (N+1, 3), accelerations (N, 3): ("step", k, b) inside an
     inflated box, ("seg", k, b) a segment not beyond one common face, ("speed", k, −1) in no heading sector of
     the model (too slow, or beyond the along-track limit of the sector it heads in)."""
-    best = None
-    best_depth = 0.0
-    for b, (lo, hi) in enumerate(boxes_lohi):
-        depth = np.min(np.minimum(pos - lo, hi - pos), axis=1)  # (N+1,) > 0 inside
-        k = int(np.argmax(depth))
-        if depth[k] > TOL_M and depth[k] > best_depth:
-            best, best_depth = ("step", k, b), float(depth[k])
-    if best is not None:
-        return best
+    if boxes_lohi:  # the box whose deepest step is deepest (the first such box, its first such step)
+        lo_b = np.array([lo for lo, _ in boxes_lohi])[:, None, :]  # (B, 1, 3)
+        hi_b = np.array([hi for _, hi in boxes_lohi])[:, None, :]
+        depth = np.min(np.minimum(pos[None] - lo_b, hi_b - pos[None]), axis=2)  # (B, N+1) > 0 inside
+        k_b = np.argmax(depth, axis=1)
+        deep = depth[np.arange(len(boxes_lohi)), k_b]
+        b = int(np.argmax(deep))
+        if deep[b] > TOL_M:
+            return ("step", int(k_b[b]), b)
     for k, b in sorted(segments):
         if k + 1 >= pos.shape[0]:
             continue
