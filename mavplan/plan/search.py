@@ -294,9 +294,10 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
                     children.append(child)
             return children
         box = boxes[b]
-        if kind == "step":  # disjoint children: the faces of an axis, then those of the next with the step kept
-            # within the box's extent on the axes before (the parent's step is inside it, so those LPs keep
-            # their optima and the children still cover the node)
+        if kind == "step" and xy_lp is None:  # disjoint children: the faces of an axis, then those of the next
+            # with the step kept within the box's extent on the axes before (the parent's step is inside it, so
+            # those axes' LPs keep their optima and the children still cover the node).  Not with a coupled x/y
+            # LP: its node may keep separate x and y optima whose step k is not the one found inside the box.
             lo_in, hi_in = node.lo.copy(), node.hi.copy()
             for i in range(3):  # (measured: any other order of the axes gave more nodes)
                 for sg in (1, -1):
@@ -313,10 +314,10 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
                 lo_in[k, i] = max(lo_in[k, i], box.min_m[i])
                 hi_in[k, i] = min(hi_in[k, i], box.max_m[i])
             return children
-        ks = (k, k + 1)
+        ks = (k,) if kind == "step" else (k, k + 1)
         for s, (i, sg) in enumerate(FACES):
             lo, hi = node.lo.copy(), node.hi.copy()
-            face = segment_face(scenario, b, s)
+            face = (box.max_m[i] if sg > 0 else box.min_m[i]) if kind == "step" else segment_face(scenario, b, s)
             for kk in ks:
                 if sg > 0:
                     lo[kk, i] = max(lo[kk, i], face)
