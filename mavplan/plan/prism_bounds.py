@@ -2,9 +2,10 @@
 
 - ``box_plan``: a *restriction* — each convex piece replaced by the box around it grown by the margin; a plan
   that avoids those boxes avoids the real shapes, so it is safe (used as the first plan and HiGHS's start).
-- ``lower_bound``: *relaxations* — each grown piece replaced by an axis-aligned box inside it, and only the
-  obstacles the relaxed optimum runs into kept; every safe plan keeps its steps out of those boxes, so the
-  search's proved optimum bounds every safe plan's cost (unless it needed between-step rules).
+- ``lower_bound``: *relaxations* — each grown piece replaced by axis-aligned boxes inside it (a staircase of
+  slabs, or one centred box), and only the obstacles the relaxed optimum runs into kept; every safe plan keeps
+  its steps out of those boxes, so the search's proved optimum bounds every safe plan's cost (unless it needed
+  between-step rules).
 - ``free_bound``: the proved optimum without any obstacle.
 """
 
@@ -15,7 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from shapely.geometry import Polygon
+from shapely.geometry import LineString, Polygon
 from shapely.geometry import box as shapely_box
 
 from mavplan.core.geometry import points_inside
@@ -49,26 +50,88 @@ def _inner_box(piece: Prism, d: float) -> Box | None:
         return None
     blo = np.array([cx - lo * hx, cy - lo * hy, piece.z_min_m - d])
     bhi = np.array([cx + lo * hx, cy + lo * hy, piece.z_max_m + d])
-    # its steps constraint is the whole inner box; the part checked between the steps is kept small (shrunk by up
-    # to d), so the relaxed search seldom needs between-step rules (whose result would be no sure bound)
+    return _as_inner(piece, d, blo, bhi)
+
+
+STRIPS = 5
+"""Boxes per axis of ``_strip_boxes``: a staircase inside a rotated piece, where one centred box covers little."""
+
+
+def _as_inner(piece: Prism, d: float, blo: np.ndarray, bhi: np.ndarray) -> Box:
+    """The box [blo, bhi] (3,) as an obstacle whose grown self is that box: at the steps the whole box is avoided;
+    the part checked between the steps is kept small (shrunk by up to d), so the relaxed search seldom needs
+    between-step rules (whose result would be no sure bound)."""
     m = min(d, 0.49 * float(np.min(bhi - blo)))
     return Box(tuple(blo + m), tuple(bhi - m), piece.name, m)
+
+
+def _strip_boxes(piece: Prism, d: float, strips: int = STRIPS) -> list[Box]:
+    """Axis-aligned boxes inside ``piece`` grown by ``d``: its footprint cut into ``strips`` slabs along x and
+    again along y, each slab's box the widest interval inside the footprint over the whole slab (the footprint
+    is convex, so its extent over a slab is the overlap of its extents at the slab's two edges)."""
+    grown = Polygon(piece.xy_m).buffer(d, join_style="mitre", mitre_limit=1e3) if d > 0 else Polygon(piece.xy_m)
+    bounds = np.asarray(grown.bounds, float)  # x0, y0, x1, y1
+    out = []
+    for axis in (0, 1):
+        a0, a1 = bounds[axis], bounds[axis + 2]
+        b0, b1 = bounds[1 - axis] - 1.0, bounds[3 - axis] + 1.0
+        cuts = np.linspace(a0, a1, strips + 1)
+        cuts[0], cuts[-1] = a0 + 1e-6 * (a1 - a0), a1 - 1e-6 * (a1 - a0)
+
+        def extent(a: float) -> tuple[float, float] | None:
+            line = LineString([(a, b0), (a, b1)] if axis == 0 else [(b0, a), (b1, a)])
+            hit = grown.intersection(line)
+            if hit.is_empty:
+                return None
+            lo_hi = np.asarray(hit.bounds, float)
+            return lo_hi[1 - axis], lo_hi[3 - axis]
+
+        for i in range(strips):
+            e0, e1 = extent(cuts[i]), extent(cuts[i + 1])
+            if e0 is None or e1 is None:
+                continue
+            lo_b, hi_b = max(e0[0], e1[0]) + 1e-6, min(e0[1], e1[1]) - 1e-6
+            if hi_b - lo_b < 1e-3 or cuts[i + 1] - cuts[i] < 1e-3:
+                continue
+            blo, bhi = np.zeros(3), np.zeros(3)
+            blo[axis], bhi[axis] = cuts[i], cuts[i + 1]
+            blo[1 - axis], bhi[1 - axis] = lo_b, hi_b
+            blo[2], bhi[2] = piece.z_min_m - d, piece.z_max_m + d
+            out.append(_as_inner(piece, d, blo, bhi))
+    return out
 
 
 def lower_bound(scenario: Scenario, time_limit_s: float) -> float:
     """A lower bound on every safe plan's cost, from the exact box search of *relaxations*.
 
-    Every safe plan keeps its steps out of the real boxes grown by their margins and out of an axis-aligned box
-    inside each grown piece, and any subset of those is a relaxation.  Start with none (the obstacle-free
-    problem); add the ones the relaxed optimum's steps enter; solve again, until its steps enter none or the
-    time is up.  Each bound proved without between-step rules (they are sufficient, not necessary) is sure;
-    the best is returned (0 when none is).
+    Every safe plan keeps its steps out of the real boxes grown by their margins and out of any axis-aligned box
+    inside a grown piece, and any subset of those is a relaxation.  Two of them, each grown lazily
+    (``_relaxed_bound``): first the staircases of ``_strip_boxes`` with the centred box (at most
+    ``STRIP_SHARE`` of the time), then the centred boxes alone (fewer boxes: it gets further in some cities);
+    the better bound is returned (0 when neither proves one).
     """
     t_end = time.monotonic() + time_limit_s
     d = scenario.planner.safety_margin_m
-    cands: list[tuple[Box, Box | Prism]] = [(b, g) for b, g in zip(scenario.obstacles, scenario.inflated_obstacles)]
-    cands += [(b, p.inflated(d)) for solid in scenario.solids for p in solid.pieces
-              if (b := _inner_box(p, d)) is not None]
+    boxes: list[tuple[Box, Box | Prism]] = [(b, g) for b, g in zip(scenario.obstacles, scenario.inflated_obstacles)]
+    best = 0.0
+    if STRIPS:
+        stairs = boxes + [(b, p.inflated(d)) for solid in scenario.solids for p in solid.pieces
+                          for b in [_inner_box(p, d)] + _strip_boxes(p, d) if b is not None]
+        best = _relaxed_bound(scenario, stairs, time.monotonic() + STRIP_SHARE * time_limit_s)
+    centred = boxes + [(b, p.inflated(d)) for solid in scenario.solids for p in solid.pieces
+                       if (b := _inner_box(p, d)) is not None]
+    return max(best, _relaxed_bound(scenario, centred, t_end))
+
+
+STRIP_SHARE = 0.6
+"""Share of ``lower_bound``'s time the staircases may take before the centred boxes get the rest."""
+
+
+def _relaxed_bound(scenario: Scenario, cands: list[tuple[Box, Box | Prism]], t_end: float) -> float:
+    """The best bound the box search proves on the relaxation by the boxes of ``cands`` (each with the grown
+    shape it lies inside): start with none (the obstacle-free problem); add those of every shape the relaxed
+    optimum's steps enter; solve again, until its steps enter none or the time is up.  Each bound proved without
+    between-step rules (they are sufficient, not necessary) is sure."""
     chosen: set[int] = set()
     best = 0.0
     while time.monotonic() < t_end:

@@ -4,7 +4,8 @@ MILP over the real faces with the obstacles generated lazily, each solve a prove
 1. **A first plan** from the exact box search on a restriction (``prism_bounds.box_plan``: each piece replaced by
    the box around it grown by the margin): safe for the real shapes (≤ ``WARM_FRACTION`` of the time limit).
 2. **A lower bound** from the exact box search on relaxations (``prism_bounds.lower_bound``: axis-aligned boxes
-   inside the grown pieces).  When the first plan meets it, it is proven optimal at once.
+   inside the grown pieces, a staircase of slabs or one centred box; ≤ ``BOUND_FRACTION`` of the time).  When
+   the first plan meets it, it is proven optimal at once.
 3. **Polish** (``prism_polish``): each step keeps the face it is farthest beyond, everything else is re-solved
    (LPs over the obstacles near the plan; one it then enters joins them).
 4. **Lazy obstacle generation** (``prism_lazy``): HiGHS's MILP (rows of ``prism_rows``: per piece and step
@@ -35,7 +36,7 @@ from mavplan.plan.prism_polish import polish
 MAX_LAZY_ROUNDS = solve.MAX_LAZY_ROUNDS
 WARM_FRACTION = 0.25
 """Share of the time limit the first plan (around boxes that hold the pieces, by the exact box search) may take."""
-BOUND_FRACTION = 0.15
+BOUND_FRACTION = 0.25
 """Share of the time limit the lower bound (the box search on boxes inside the pieces) may take."""
 POLISH_FRACTION = 0.15
 """Share of the time limit the polishing LPs of the first plan may take (``mavplan.plan.prism_polish``)."""

@@ -125,3 +125,23 @@ def test_a_city_is_proven_optimal_when_the_lazy_loop_finishes() -> None:
     traj = plan(s, time_limit_s=60, quiet=True, stats=info.update)
     verify.check(s, traj)
     assert traj.status == "optimal", (traj.mip_gap, info.get("lazy_end"))
+
+
+def test_the_staircase_inside_a_rotated_piece_covers_more_than_one_centred_box(rotated) -> None:  # noqa: ANN001
+    from shapely.geometry import Polygon, box as shapely_box
+    from shapely.ops import unary_union
+
+    from mavplan.plan import prism_bounds
+
+    s, opt = rotated
+    d = s.planner.safety_margin_m
+    diamond = s.solids[0].pieces[0]  # at 45°: the centred box is half of it
+    grown = Polygon(diamond.xy_m).buffer(d, join_style="mitre", mitre_limit=1e3)
+    stairs = prism_bounds._strip_boxes(diamond, d)
+    centred = prism_bounds._inner_box(diamond, d)
+    feet = [shapely_box(*(np.array(b.min_m[:2]) - b.margin_m), *(np.array(b.max_m[:2]) + b.margin_m))
+            for b in stairs]
+    assert all(grown.buffer(1e-6).contains(f) for f in feet)  # grown by their own margin: inside the grown piece
+    c = centred.inflated(centred.margin_m)
+    assert unary_union(feet).area > 1.3 * shapely_box(c.min_m[0], c.min_m[1], c.max_m[0], c.max_m[1]).area
+    assert prism_bounds.lower_bound(s, 30.0) <= opt * (1 + 2e-4)  # still a bound
