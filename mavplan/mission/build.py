@@ -31,9 +31,10 @@ from mavplan.mission.fences import build_fence, fence_items
 from mavplan.mission.flyability import turn_demand
 from mavplan.mission.home import AUTOPILOTS, has_home_row
 from mavplan.mission.items import home_item
-from mavplan.mission.legs import (added_leg_blocker, box_label, grown_pieces, leg_hit, real_solid_hit, ring_conflict,
-                                  ring_solid_hit, solid_clearance_m)
-from mavplan.mission.manoeuvres import default_loiter_radius_m, landing_approach, lead_in, loiter_circle
+from mavplan.mission.legs import (added_leg_blocker, box_label, grown_pieces, leg_hit, real_solid_hit,
+                                  solid_clearance_m)
+from mavplan.mission.manoeuvres import (LOITER_WIDEN, default_loiter_radius_m, landing_approach, lead_in,
+                                       loiter_band_hit, loiter_circle)
 from mavplan.mission.options import END_BEHAVIOURS, MissionOptions
 from mavplan.mission.params import ardupilot_params, param_notes
 from mavplan.mission.saved import SavedPlan, load_checked_plan, load_saved_plan
@@ -182,11 +183,10 @@ def _end(scenario: Scenario, o: MissionOptions, goal: np.ndarray, v_goal: np.nda
         if hit is not None:
             raise UnsafePlanError(f"RTL from the goal flies straight home at {goal[2]:.1f} m through "
                                   f"{hit} grown by the safety margin; use --end loiter or land")
-        box = ring_conflict(np.zeros(3), loiter_r, goal[2], boxes, disc=False)
-        hit = box_label(scenario, box) if box is not None else ring_solid_hit(np.zeros(3), loiter_r, goal[2], pieces)
-        if hit is not None:
-            raise UnsafePlanError(f"after RTL the loiter of radius {loiter_r:.0f} m about home meets "
-                                  f"{hit}; give a smaller --loiter-radius-m or --end land")
+        if loiter_band_hit(np.zeros(3), loiter_r, goal[2], boxes, pieces):
+            raise UnsafePlanError(f"after RTL the loiter of radius {loiter_r:.0f} m about home (flown up to "
+                                  f"{LOITER_WIDEN:g}× wider) meets an obstacle grown by the safety margin; give a "
+                                  f"smaller --loiter-radius-m or --end land")
         flown.append(home_at_goal_height)
         out.add(mi.CMD_NAV_RETURN_TO_LAUNCH)
         notes.append(f"RTL returns at the goal's height {goal[2]:.1f} m (RTL_ALTITUDE -1 in the parameter file)")

@@ -18,6 +18,13 @@ from mavplan.mission.turns import TURN_EFFICIENCY, envelope_roll_limit_deg
 
 LOITER_BANK_DEG = 30.0
 """Bank of the default loiter circle (``default_loiter_radius_m``)."""
+LOITER_WIDEN = 1.1
+"""The loiter's circle is checked against the grown obstacles as the whole band from its radius r to this many r:
+ArduPlane 4.6.2 SITL flew a 129 m loiter (asked at ``LOITER_SHARE``) as a steady 136.6-137.3 m circle."""
+LOITER_SHARE = 0.75
+"""With an envelope the default loiter asks this share of the lateral acceleration the aircraft can hold: in ArduPlane
+4.6.2 SITL (its plane model) a 96 m loiter asked at the roll limit was flown 102-135 m wide (median 116, bank at the
+15° limit), so a circle asked at the limit is flown wider than the ring checked against the obstacles."""
 
 
 def default_loiter_radius_m(v_goal_m_s: np.ndarray, options: MissionOptions, scenario: Scenario | None = None,
@@ -25,10 +32,10 @@ def default_loiter_radius_m(v_goal_m_s: np.ndarray, options: MissionOptions, sce
     """The loiter radius: ``options.loiter_radius_m``, else v²/(g·tan 30°) at the arrival speed, at least 20 m.
 
     With a fixed-wing envelope the loiter stays inside it as the plan does: the circle is flown at the faster of
-    the arrival speed and the cruise speed (the loiter's airspeed), with a lateral acceleration of at most
-    min(a_max_x, a_max_y) (a circle turns its acceleration through every direction, so each axis sees all of
-    it) and what ROLL_LIMIT_DEG lets the aircraft hold (``TURN_EFFICIENCY`` · g · tan): a smaller circle is
-    flown wider by ArduPlane, at the roll limit, outside the ring that was checked against the obstacles.
+    the arrival speed and the cruise speed (the loiter's airspeed), with a lateral acceleration of
+    ``LOITER_SHARE`` × the least of min(a_max_x, a_max_y) (a circle turns its acceleration through every
+    direction, so each axis sees all of it) and what ROLL_LIMIT_DEG lets the aircraft hold (``TURN_EFFICIENCY``
+    · g · tan): a circle asked at the limit is flown wider by ArduPlane, outside the ring checked.
     """
     if options.loiter_radius_m is not None:
         return float(options.loiter_radius_m)
@@ -37,7 +44,7 @@ def default_loiter_radius_m(v_goal_m_s: np.ndarray, options: MissionOptions, sce
     if scenario is not None and scenario.vehicle.has_envelope:
         v_h = max(v_h, cruise_m_s)
         held = TURN_EFFICIENCY * G_M_S2 * math.tan(math.radians(envelope_roll_limit_deg(scenario)))
-        a_lat = min(a_lat, held, *scenario.vehicle.a_max_m_s2[:2])
+        a_lat = LOITER_SHARE * min(a_lat, held, *scenario.vehicle.a_max_m_s2[:2])
     return float(max(20.0, math.ceil(v_h**2 / a_lat)))
 
 
@@ -75,6 +82,19 @@ RUN_OUTS = (0.5, 1.0, 2.0, 3.0)
 tried, each with the circles tangent at its end (the mission gets a waypoint there)."""
 
 
+def loiter_band_hit(center: np.ndarray, radius_m: float, z: float, boxes: tuple, pieces: tuple,
+                    disc: bool = False) -> bool:
+    """True when the band of radii r .. ``LOITER_WIDEN`` r about ``center`` at height z (with ``disc``: the whole
+    disc out to ``LOITER_WIDEN`` r) meets a grown box or piece; the band is tested as rings at most 1 m apart."""
+    outer = LOITER_WIDEN * radius_m
+    radii = np.append(np.arange(radius_m, outer, 1.0), outer)
+    if disc:
+        return ring_conflict(center, outer, z, boxes, True) is not None or \
+            ring_solid_hit(center, outer, z, pieces, disc=True) is not None
+    return any(ring_conflict(center, float(r), z, boxes, False) is not None or
+               ring_solid_hit(center, float(r), z, pieces) is not None for r in radii)
+
+
 def _fitting(scenario: Scenario, point: np.ndarray, u: np.ndarray | None, radius_m: float, z: float,
              boxes: tuple, pieces: tuple) -> tuple[np.ndarray, float] | None:
     """The clearest circle of ``radius_m`` through ``point`` tangent to ``u`` that meets no grown obstacle."""
@@ -83,8 +103,7 @@ def _fitting(scenario: Scenario, point: np.ndarray, u: np.ndarray | None, radius
     right = np.array([u[1], -u[0], 0.0])
     best = None
     for center, signed in ((point + right * radius_m, radius_m), (point - right * radius_m, -radius_m)):
-        if ring_conflict(center, radius_m, z, boxes, False) is None and \
-                ring_solid_hit(center, radius_m, z, pieces) is None:
+        if not loiter_band_hit(center, radius_m, z, boxes, pieces):
             clearance = ring_clearance(center, radius_m, z, scenario.obstacles)
             if best is None or clearance > best[2]:
                 best = (center, signed, clearance)
@@ -95,7 +114,8 @@ def loiter_circle(scenario: Scenario, goal: np.ndarray, v_goal: np.ndarray,
                   radius_m: float) -> tuple[np.ndarray, float, np.ndarray | None]:
     """Loiter centre (3,), signed radius (+ clockwise) and the run-out waypoint before it (or None).
 
-    In order: a circle through the goal tangent to the arrival (the clearer side); one centred on the goal
+    Each circle's band out to ``LOITER_WIDEN`` r clears the grown obstacles.  In order: a circle through the
+    goal tangent to the arrival (the clearer side); one centred on the goal
     (its whole disc clear: the aircraft flies out to it); a straight run-out of ``RUN_OUTS`` radii along the
     arrival heading, clear of every grown obstacle, and a circle tangent at its end.
     """
@@ -109,8 +129,7 @@ def loiter_circle(scenario: Scenario, goal: np.ndarray, v_goal: np.ndarray,
     found = _fitting(scenario, goal, u, radius_m, z, boxes, pieces)
     if found is not None:
         return found[0], found[1], None
-    if ring_conflict(goal, radius_m, z, boxes, disc=True) is None and \
-            ring_solid_hit(goal, radius_m, z, pieces, disc=True) is None:
+    if not loiter_band_hit(goal, radius_m, z, boxes, pieces, disc=True):
         return goal.copy(), radius_m, None  # no tangent circle fits: centred on the goal, whose disc is clear
     for k in RUN_OUTS if u is not None else ():
         end = goal + u * (k * radius_m)

@@ -14,6 +14,7 @@ from mavplan.io.parm import read_params, write_params
 from mavplan.cli import build_parser
 from mavplan.cli.export import options_from_args
 from mavplan.mission.build import build_mission, param_notes, plan_mission
+from mavplan.mission.manoeuvres import LOITER_SHARE
 from mavplan.mission.options import ENVELOPE_SPACING_S, MissionOptions
 from mavplan.mission.turns import TURN_EFFICIENCY
 
@@ -130,8 +131,8 @@ def test_the_loiter_after_the_goal_stays_inside_the_envelope():
     r = p["WP_LOITER_RAD"]
     v = max(16.0, p["AIRSPEED_CRUISE"])
     held = TURN_EFFICIENCY * G_M_S2 * math.tan(math.radians(p["ROLL_LIMIT_DEG"]))
-    assert v**2 / r <= min(2.0, held) + 1e-9
-    assert v**2 / r > 0.9 * min(2.0, held)     # not needlessly wide either
+    assert v**2 / r <= LOITER_SHARE * min(2.0, held) + 1e-9
+    assert v**2 / r > 0.9 * LOITER_SHARE * min(2.0, held)     # not needlessly wide either
     point_mass = dataclasses.replace(scenario, vehicle=dataclasses.replace(
         scenario.vehicle, airspeed_min_m_s=None, airspeed_max_m_s=None, climb_rate_max_m_s=None,
         sink_rate_max_m_s=None, bank_max_deg=None))

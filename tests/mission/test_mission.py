@@ -631,3 +631,23 @@ def test_leg_clearance_counts_polygon_and_cylinder_obstacles():
     exact = float(np.min(np.hypot(dh, np.maximum(dense[:, 2] - 5.0, 0.0))))
     assert 10.0 < exact < 13.0
     assert build.min_leg_clearance_m == pytest.approx(exact, abs=0.2)  # (pieces circumscribe the circle)
+
+
+def test_the_loiter_band_out_to_a_wider_circle_clears_the_boxes():
+    """ArduPlane flies a loiter a little wider than asked (SITL: 129 m flown at 137 m): a box beyond the asked
+    circle but within ``LOITER_WIDEN`` of it moves the loiter away."""
+    from mavplan.mission.manoeuvres import LOITER_WIDEN
+
+    scenario, traj = swerve()
+    o = MissionOptions(loiter_radius_m=60.0)
+    c = np.array(plan_mission(scenario, traj, o).loiter_center_m)
+    goal = np.asarray(scenario.goal_pos_m, float)
+    out = (c - goal) / np.linalg.norm(c - goal)
+    far = c + out * 60.0 * (1 + LOITER_WIDEN) / 2       # between the asked circle and the widened one
+    d = scenario.planner.safety_margin_m
+    assert np.linalg.norm(far[:2] - c[:2]) - 0.5 - d > 60.0   # the asked ring alone would clear its grown box
+    box = Box((far[0] - 0.5, far[1] - 0.5, 0.0), (far[0] + 0.5, far[1] + 0.5, goal[2] + 20.0), "post")
+    moved = plan_mission(dataclasses.replace(scenario, obstacles=(*scenario.obstacles, box)), traj, o)
+    c2 = np.array(moved.loiter_center_m)
+    gap = np.linalg.norm(far[:2] - c2[:2])
+    assert not (60.0 - 0.5 - d - 1e-6 < gap < 60.0 * LOITER_WIDEN + 0.5 + d + 1e-6)
