@@ -106,25 +106,25 @@ def lower_bound(scenario: Scenario, time_limit_s: float) -> float:
 
     Every safe plan keeps its steps out of the real boxes grown by their margins and out of any axis-aligned box
     inside a grown piece, and any subset of those is a relaxation.  Two of them, each grown lazily
-    (``_relaxed_bound``): first the staircases of ``_strip_boxes`` with the centred box (at most
-    ``STRIP_SHARE`` of the time), then the centred boxes alone (fewer boxes: it gets further in some cities);
-    the better bound is returned (0 when neither proves one).
+    (``_relaxed_bound``): first the centred boxes alone (at most ``CENTRED_SHARE`` of the time: fewer boxes, it
+    gets further in some cities), then the staircases of ``_strip_boxes`` with the centred box (stronger where
+    it finishes); the better bound is returned (0 when neither proves one).
     """
     t_end = time.monotonic() + time_limit_s
     d = scenario.planner.safety_margin_m
     boxes: list[tuple[Box, Box | Prism]] = [(b, g) for b, g in zip(scenario.obstacles, scenario.inflated_obstacles)]
-    best = 0.0
+    centred = boxes + [(b, p.inflated(d)) for solid in scenario.solids for p in solid.pieces
+                       if (b := _inner_box(p, d)) is not None]
+    best = _relaxed_bound(scenario, centred, time.monotonic() + (CENTRED_SHARE if STRIPS else 1.0) * time_limit_s)
     if STRIPS:
         stairs = boxes + [(b, p.inflated(d)) for solid in scenario.solids for p in solid.pieces
                           for b in [_inner_box(p, d)] + _strip_boxes(p, d) if b is not None]
-        best = _relaxed_bound(scenario, stairs, time.monotonic() + STRIP_SHARE * time_limit_s)
-    centred = boxes + [(b, p.inflated(d)) for solid in scenario.solids for p in solid.pieces
-                       if (b := _inner_box(p, d)) is not None]
-    return max(best, _relaxed_bound(scenario, centred, t_end))
+        best = max(best, _relaxed_bound(scenario, stairs, t_end))
+    return best
 
 
-STRIP_SHARE = 0.6
-"""Share of ``lower_bound``'s time the staircases may take before the centred boxes get the rest."""
+CENTRED_SHARE = 0.5
+"""Share of ``lower_bound``'s time the centred boxes may take before the staircases get the rest."""
 
 
 def _relaxed_bound(scenario: Scenario, cands: list[tuple[Box, Box | Prism]], t_end: float) -> float:
