@@ -42,6 +42,17 @@ def turn(seed: int, dt_s: float = 0.5) -> dict:
     return d
 
 
+def small_turn(seed: int) -> dict:
+    """A 10-step (dt 1 s) turn without obstacles, small enough for HiGHS's MILP with sector binaries."""
+    d = turn(seed, dt_s=1.0)
+    rng = np.random.default_rng(seed)
+    d["obstacles"] = []
+    d["planner"]["horizon_s"] = 10.0
+    d["start"]["vel_m_s"] = [float(rng.uniform(14.0, 16.0)), 0.0, 0.0]
+    d["goal"]["pos_m"] = [float(rng.uniform(95.0, 110.0)), float(rng.uniform(30.0, 50.0)), 20.0]
+    return d
+
+
 def without_along(d: dict) -> dict:
     veh = d["vehicle"]
     return {**d, "vehicle": {k: veh[k] for k in ("v_max_m_s", "a_max_m_s2") + ENVELOPE}}
@@ -119,12 +130,7 @@ def test_verify_names_a_plan_that_brakes_beyond_the_limit():
 def test_sector_search_matches_highs_on_the_along_track_model(seed):
     # The sector model (heading cone, minimum speed and along rows per sector) by the search's branching on
     # sectors and by HiGHS's MILP with sector binaries: the same optimum.
-    d = turn(seed, dt_s=1.0)
-    rng = np.random.default_rng(seed)
-    d["obstacles"] = []
-    d["planner"]["horizon_s"] = 10.0
-    d["start"]["vel_m_s"] = [float(rng.uniform(14.0, 16.0)), 0.0, 0.0]
-    d["goal"]["pos_m"] = [float(rng.uniform(95.0, 110.0)), float(rng.uniform(30.0, 50.0)), 20.0]
+    d = small_turn(seed)
     s = scenario_from_dict(d)
     steps = reachability_check(s)
     ours = branch.search(s, steps, 120.0)

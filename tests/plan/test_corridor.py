@@ -16,7 +16,7 @@ from mavplan.plan import model as milp
 from mavplan.plan import search as branch
 from mavplan.plan import verify
 from mavplan.plan.solve import plan, reachability_check, run_highs
-from plan.test_along import turn, without_along
+from plan.test_along import small_turn, turn, without_along
 
 
 def random_along_plan(s, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
@@ -79,12 +79,7 @@ def test_the_relaxed_problem_drops_the_along_rows_and_keeps_the_profile():
 def test_the_relaxed_bound_is_never_above_the_models_optimum_nor_a_corridor_plan(seed):
     # The same small scenarios as the sector search's test against HiGHS (N = 10): the relaxed problem's proved
     # optimum is a lower bound of the sector model's optimum (HiGHS's MILP), and of the corridor plan.
-    d = turn(seed, dt_s=1.0)
-    rng = np.random.default_rng(seed)
-    d["obstacles"] = []
-    d["planner"]["horizon_s"] = 10.0
-    d["start"]["vel_m_s"] = [float(rng.uniform(14.0, 16.0)), 0.0, 0.0]
-    d["goal"]["pos_m"] = [float(rng.uniform(95.0, 110.0)), float(rng.uniform(30.0, 50.0)), 20.0]
+    d = small_turn(seed)
     s = scenario_from_dict(d)
     steps = reachability_check(s)
     relaxed = branch.search(env.relaxed(s), steps, 120.0)
