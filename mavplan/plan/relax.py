@@ -186,6 +186,8 @@ class AxisLP:
         self.h = h
         self.keys: list[tuple[str, int]] = []  # per row of the model: ("p", k), ("v", k) or ("arc", index)
         self._cutoff = math.inf
+        self._ar = np.arange(2 * n, dtype=np.int32)
+        self._dt2j = dt * dt * np.arange(n)
         self._memo: dict[tuple[bytes, bytes, bytes], tuple] = {}  # the tight bounds -> the answer, oldest first
         self._memo_max = max(1000, int(MEMO_BYTES / (8 * (4 * n + 2))))
         if axis == 2:
@@ -209,8 +211,9 @@ class AxisLP:
         if not ks:
             return
         dt2, n = self.dt * self.dt, self.n
-        idx = [np.r_[0:k, n:n + k] for k in ks]
-        vals = [np.concatenate([w := dt2 * (k - 0.5 - np.arange(k)), -w]) for k in ks]
+        ar = self._ar
+        idx = [np.concatenate([ar[:k], ar[n:n + k]]) for k in ks]
+        vals = [np.concatenate([w := dt2 * (k - 0.5) - self._dt2j[:k], -w]) for k in ks]
         starts = np.cumsum([0] + [len(i) for i in idx[:-1]]).astype(np.int32)
         self.h.addRows(len(ks), lo_r[ks], hi_r[ks], int(sum(len(i) for i in idx)), starts,
                        np.concatenate(idx).astype(np.int32), np.concatenate(vals))
