@@ -10,8 +10,10 @@ autopilot has authority left to hold the plan in wind and turbulence:
   turns (power runs out at ~38 m/s).
 - ``climb_rate_max_m_s`` 4.0: full throttle holds a 41° climb at 15.4 m/s (10.1 m/s vertical); 4 m/s is 40 % of
   it, the rest is the reserve TECS needs to hold airspeed in a gust.
-- ``sink_rate_max_m_s`` 3.5: the steady idle glide at airspeed_max 22 m/s sinks 3.86 m/s (ArduPilot's rule for
-  TECS_SINK_MAX), rounded down; slower it sinks less (1.9 m/s at 17), so a steeper descent speeds it up.
+- ``sink_rate_max_m_s`` 1.8: the steady idle glide in the middle of the band, 17 m/s, sinks 1.87 m/s (0.88 at 12,
+  3.86 at 22), rounded down to 0.1.  Not ArduPilot's rule for TECS_SINK_MAX (the idle sink at AIRSPEED_MAX, 3.5
+  here before): ArduPlane's TECS holds the airspeed demand and at idle throttle stops lowering its height demand,
+  so a plan descending at 3.5 m/s at 13 m/s was flown level and ended 18 m above the goal.
   Measured by ``mavplan.flight.jsbsim_model.measure_envelope`` (``python bench/aircraft_envelope.py``).
 - ``bank_max_deg`` 30.0: a 30° bank is |a_xy| ≤ g·tan 30° = 5.66 m/s² at 1.15 g load; ArduPlane's default
   ROLL_LIMIT_DEG is 45°.
@@ -52,7 +54,7 @@ class AircraftEnvelope:
 
 AIRCRAFT: dict[str, AircraftEnvelope] = {
     "mpuav": AircraftEnvelope(airspeed_min_m_s=12.0, airspeed_max_m_s=22.0, climb_rate_max_m_s=4.0,
-                              sink_rate_max_m_s=3.5, bank_max_deg=30.0, accel_max_m_s2=0.8,
+                              sink_rate_max_m_s=1.8, bank_max_deg=30.0, accel_max_m_s2=0.8,
                               decel_max_m_s2=0.4),
 }
 """Bundled aircraft by name (``[vehicle] aircraft = "mpuav"``)."""

@@ -196,9 +196,12 @@ def measure_envelope(airspeeds_m_s: tuple[float, ...] = ()) -> EnvelopeMeasureme
     ``AIRSPEED_MAX_CAP_M_S``.
     ``climb_rate_max``: ``CLIMB_RESERVE`` × the smallest full-throttle climb rate (steepest trim) over the band,
     rounded down to 0.5 m/s.  ``sink_rate_max``: the steady idle-glide sink rate (steepest trim with the
-    throttle ≥ 0) at airspeed_max, rounded down to 0.5 m/s — ArduPilot's own rule for TECS_SINK_MAX ("the
-    vertical speed the aircraft can maintain at THR_MIN ... and AIRSPEED_MAX", AP_TECS.cpp); slower, such a
-    descent speeds the aircraft up.  ``bank_max``: the bank whose load factor keeps the accelerated stall speed
+    throttle ≥ 0) at the middle of the band (airspeed_min + airspeed_max) / 2, rounded down to 0.1 m/s.  Not
+    ArduPilot's rule for TECS_SINK_MAX (the idle sink at AIRSPEED_MAX): the plan descends at whatever speed it
+    flies, and ArduPlane's TECS, holding its airspeed demand at idle throttle, stops lowering its height demand
+    (``AP_TECS::_update_height_demand``: the sink scaler shrinks while the throttle is at its minimum), so a
+    descent steeper than the idle glide at the mission's speed is flown level (paper-2-fw with grown margins:
+    planned at 3.5 m/s near 13 m/s, flown 18 m high at the goal).  ``bank_max``: the bank whose load factor keeps the accelerated stall speed
     ``TURN_STALL_MARGIN`` below airspeed_min, rounded down to 5°.
     """
     # the stall: the lowest level trim; the band's top: where level flight takes THROTTLE_RESERVE throttle
@@ -229,6 +232,6 @@ def measure_envelope(airspeeds_m_s: tuple[float, ...] = ()) -> EnvelopeMeasureme
     env = AircraftEnvelope(
         airspeed_min_m_s=v_min, airspeed_max_m_s=v_max,
         climb_rate_max_m_s=math.floor(2.0 * CLIMB_RESERVE * min(c for _, c in climbs)) / 2.0,
-        sink_rate_max_m_s=math.floor(2.0 * sink_rate(v_max)) / 2.0,
+        sink_rate_max_m_s=math.floor(10.0 * sink_rate(0.5 * (v_min + v_max)) + 1e-9) / 10.0,
         bank_max_deg=5.0 * math.floor(bank / 5.0))
     return EnvelopeMeasurement(stall, level_max, half, climbs, sinks, env)
