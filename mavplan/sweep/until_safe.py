@@ -3,8 +3,9 @@ margin of every box a flight came too close to by the measured excursion, solve 
 
 One round: plan → mission → ``fly_many`` over the calm flight plus ``seeds`` draws (wind ``wind_m_s`` from a
 direction drawn uniformly on 0–360° per seed, ``turbulence`` seeded by the seed; seeds 0..N-1, so seeds from N
-on were never flown).  For each box b, c_b = the least clearance any flight kept to it.  The round passes when
-every flight's verdict passes and every c_b ≥ ``floor_m``.  Otherwise each box with c_b < ``floor_m`` gets the
+on were never flown).  For each box b, c_b = the least clearance any flight kept to it, or lower: mean − z·std of
+the seeded flights' clearances to it (``tail_z``; default 0: the least only; 2.33: a normal fit's 1-in-100
+flight).  The round passes when every flight's verdict passes and every c_b ≥ ``floor_m``.  Otherwise each box with c_b < ``floor_m`` gets the
 margin ``margin_b + (floor_m − c_b)``, rounded up to 0.1 m (``Scenario.with_margins``) and the next round solves
 again, up to ``max_rounds`` rounds.
 
@@ -33,7 +34,7 @@ from mavplan.mission.items import Mission
 from mavplan.plan.solve import plan
 from mavplan.sweep.draws import LEVELS, WIND_MAX_M_S, Range, Weather, draw_weather
 from mavplan.sweep.engine import FlightError, FlightTask, fly_many
-from mavplan.sweep.options import FLOOR_M, GROWTH_STEP_M, ROUNDS
+from mavplan.sweep.options import FLOOR_M, GROWTH_STEP_M, ROUNDS, TAIL_Z
 from mavplan.validate import ENTERS, ValidationReport
 
 
@@ -81,7 +82,8 @@ def _describe(w: Weather) -> str:
 
 def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajectory], Mission], *,
                     wind_m_s: float = 5.0, turbulence: str = "moderate", seeds: int = 20, floor_m: float = FLOOR_M,
-                    max_rounds: int = ROUNDS, time_limit_s: float = 60.0, formulation: str = "mavplan",
+                    max_rounds: int = ROUNDS, tail_z: float = TAIL_Z, time_limit_s: float = 60.0,
+                    formulation: str = "mavplan",
                     workers: int | None = None, scheduler: str | None = None, quiet: bool = False) -> SafeResult:
     """Plan, build the mission, fly it calm and on ``seeds`` draws; grow margins until every flight is clear."""
     if not (math.isfinite(wind_m_s) and 0 <= wind_m_s <= WIND_MAX_M_S):
@@ -92,6 +94,8 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
         raise InputError(f"--seeds must be >= 0, got {seeds}")
     if not (math.isfinite(floor_m) and floor_m >= 0):
         raise InputError(f"--clearance-floor-m must be >= 0 m, got {floor_m}")
+    if not (math.isfinite(tail_z) and tail_z >= 0):
+        raise InputError(f"--tail-z must be >= 0, got {tail_z}")
     if max_rounds < 1:
         raise InputError(f"--validate-rounds must be >= 1, got {max_rounds}")
     weathers = validation_weathers(wind_m_s, turbulence, seeds)
@@ -118,21 +122,23 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
                 raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: the flight in "
                                        f"{_describe(w)} cannot be flown ({r.message})")
         clear = tuple(min(r.obstacles[b].min_clearance_m for r in reports) for b in range(len(names)))
+        judged = tuple(min(c, _tail(reports[1:], b, tail_z)) for b, c in enumerate(clear))
         i_worst = min(range(len(reports)), key=lambda i: (reports[i].min_clearance_m, i))
         blocking = [(w, why) for w, r in zip(weathers, reports) if (why := _blocking(current, w, r))]
         failed = sum(1 for w, r in zip(weathers, reports) if _blocking(current, w, r) or r.min_clearance_m < floor_m)
-        ok = not blocking and all(c >= floor_m for c in clear)
+        ok = not blocking and all(c >= floor_m for c in judged)
         miss = max((r.goal_miss_m for w, r in zip(weathers[1:], reports[1:])), default=0.0)
         rounds.append(Round(margins, len(reports), failed, clear, reports[i_worst], weathers[i_worst], ok, miss))
         if not quiet:
             worst = reports[i_worst]
             print(f"{scenario.name}: validation round {k}: margins {_margins_text(names, margins)}; "
                   f"{len(reports)} flights (calm + {seeds} × {wind_m_s:g} m/s, {turbulence}), {failed} failed; "
-                  f"least clearance {worst.min_clearance_m:+.2f} m ({_describe(weathers[i_worst])}); worst goal "
-                  f"miss in wind {miss:.1f} m", file=sys.stderr)
+                  f"least clearance {worst.min_clearance_m:+.2f} m ({_describe(weathers[i_worst])}), judged with "
+                  f"the tail {min(judged, default=math.inf):+.2f} m; worst goal miss in wind {miss:.1f} m",
+                  file=sys.stderr)
         if ok:
             return SafeResult(current, traj, mission, tuple(rounds))
-        grow = {b: margins[b] + _step_up(floor_m - c) for b, c in enumerate(clear) if c < floor_m}
+        grow = {b: margins[b] + _step_up(floor_m - c) for b, c in enumerate(judged) if c < floor_m}
         if not grow:
             w, why = blocking[0]
             raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: the flight in "
@@ -159,6 +165,17 @@ def _blocking(scenario: Scenario, weather: Weather, r: ValidationReport) -> str 
     return None
 
 
+def _tail(seeded: list[ValidationReport], b: int, z: float) -> float:
+    """mean − z·std of the seeded flights' least clearances to box ``b`` (inf with fewer than 3 flights or z 0):
+    the clearance a flight beyond the ones flown may come down to, if they were normal."""
+    values = [r.obstacles[b].min_clearance_m for r in seeded]
+    if z <= 0 or len(values) < 3 or not all(map(math.isfinite, values)):
+        return math.inf
+    mean = sum(values) / len(values)
+    std = math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1))
+    return mean - z * std
+
+
 def _step_up(excursion_m: float) -> float:
     """The excursion rounded up to whole ``GROWTH_STEP_M`` (so a margin that only just fails still grows)."""
     return GROWTH_STEP_M * math.ceil(excursion_m / GROWTH_STEP_M - 1e-9)
@@ -172,7 +189,7 @@ def from_args(args: argparse.Namespace, scenario: Scenario,
               make_mission: Callable[[Scenario, Trajectory], Mission]) -> SafeResult:
     """``plan_until_safe`` with the command line's options; prints the final margins and the worst flight."""
     res = plan_until_safe(scenario, make_mission, wind_m_s=args.wind, turbulence=args.turbulence, seeds=args.seeds,
-                          floor_m=args.clearance_floor_m, max_rounds=args.validate_rounds,
+                          floor_m=args.clearance_floor_m, max_rounds=args.validate_rounds, tail_z=args.tail_z,
                           time_limit_s=args.time_limit, formulation=getattr(args, "formulation", "mavplan"),
                           workers=args.workers, scheduler=args.scheduler,
                           quiet=args.quiet)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import replace
 
 import pytest
@@ -12,7 +13,7 @@ from mavplan.core.scenario import load_scenario
 from mavplan.mission.build import build_mission
 from mavplan.plan.solve import plan
 from mavplan.sweep.draws import Weather
-from mavplan.sweep.until_safe import _blocking, validation_weathers
+from mavplan.sweep.until_safe import _blocking, _tail, validation_weathers
 from mavplan.validate import ENTERS, fly_and_judge
 
 pytestmark = [pytest.mark.slow, pytest.mark.sim]
@@ -88,7 +89,7 @@ def test_no_mission_passes_in_the_rounds_given_exits_8_and_writes_nothing(side_b
 
 @pytest.mark.parametrize("extra, message", [
     (["--seeds", "-1"], "--seeds"), (["--wind", "40"], "--wind"), (["--validate-rounds", "0"], "--validate-rounds"),
-    (["--clearance-floor-m", "-1"], "--clearance-floor-m"),
+    (["--clearance-floor-m", "-1"], "--clearance-floor-m"), (["--tail-z", "nan"], "--tail-z"),
 ])
 def test_bad_validate_options(side_box, capsys, extra, message):
     scenario, out = side_box
@@ -117,3 +118,30 @@ def test_wind_flights_are_judged_for_what_a_margin_cures(side_box):
     lost = replace(flown, passed=False, end_reason="timeout",
                    failures=("the flight did not reach the goal's waypoint (timeout after 60.0 s; …)",))
     assert "did not reach" in _blocking(scenario, windy, lost)
+
+
+def test_the_tail_of_the_seeded_clearances_stands_for_the_unseen_flights():
+    """A box's clearance is judged as mean − z·std of the seeded flights (z 2.33: a normal fit's 1-in-100 flight):
+    twenty flights that all kept 1.6–3.4 m from it do not show the unseen one that comes within 0.5 m."""
+    from types import SimpleNamespace
+
+    def flights(values):
+        return [SimpleNamespace(obstacles=(SimpleNamespace(min_clearance_m=v),)) for v in values]
+
+    spread = [2.5 + 0.9 * math.sin(k) for k in range(20)]
+    mean = sum(spread) / 20
+    std = math.sqrt(sum((v - mean) ** 2 for v in spread) / 19)
+    assert min(spread) > 1.5 and _tail(flights(spread), 0, 2.33) == pytest.approx(mean - 2.33 * std)
+    assert _tail(flights(spread), 0, 2.33) < 1.2 < min(spread)
+    assert _tail(flights(spread), 0, 0.0) == math.inf            # z 0: the least flown clearance alone
+    assert _tail(flights([1.0, 2.0]), 0, 2.33) == math.inf        # too few flights for a spread
+
+
+def test_tail_z_grows_the_margin_at_least_as_far_as_the_least_flown_clearance(side_box, capsys):
+    scenario, out = side_box
+    assert _plan(scenario, out, "--force") == 0
+    plain = json.loads((out / "plan.json").read_text())["scenario"]["obstacles"][0]["margin_m"]
+    capsys.readouterr()
+    assert _plan(scenario, out, "--force", "--tail-z", "3") == 0
+    assert "judged with the tail" in capsys.readouterr().err
+    assert json.loads((out / "plan.json").read_text())["scenario"]["obstacles"][0]["margin_m"] >= plain
