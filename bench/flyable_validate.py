@@ -1,7 +1,7 @@
 """Plan until flown-safe, then fly seeds it never saw (issue Flyable §7, third bullet).
 
     python bench/flyable_validate.py [--seeds 20] [--unseen 100] [--wind 5] [--turbulence moderate]
-                                     [--generated 3] [--time-limit 10] [--workers N]
+                                     [--generated 3] [--time-limit 10] [--workers N] [--tail-z Z]
 
 For paper-1-fw, paper-2-fw and ``--generated`` scenarios with flyable starts (``bench/flyable.py``'s ``generated``):
 ``mavplan.sweep.until_safe.plan_until_safe`` exactly as ``mavplan plan SCEN --validate --wind 5 --turbulence
@@ -66,6 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="first seed of the generated scenarios")
     ap.add_argument("--time-limit", type=float, default=10.0, help="seconds per solve (default 10)")
     ap.add_argument("--workers", type=int, default=None, help="flight worker processes (default one per core)")
+    ap.add_argument("--tail-z", type=float, default=0.0, help="plan --validate's --tail-z (default 0)")
     args = ap.parse_args(argv)
     scenarios: list[tuple[str, Scenario]] = [
         (n, load_scenario(ROOT / "missions" / f"{n}.toml")) for n in ("paper-1-fw", "paper-2-fw")]
@@ -84,7 +85,8 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.monotonic()
         try:
             res = plan_until_safe(sc, build_mission, wind_m_s=args.wind, turbulence=args.turbulence,
-                                  seeds=args.seeds, time_limit_s=args.time_limit, workers=args.workers, quiet=True)
+                                  seeds=args.seeds, tail_z=args.tail_z, time_limit_s=args.time_limit,
+                                  workers=args.workers, quiet=True)
         except MavplanError as exc:
             print(f"{name:11s} --validate: {type(exc).__name__}: {str(exc)[:150]}", flush=True)
             continue
