@@ -15,6 +15,34 @@ MISSIONS = ROOT / "missions"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
+def tower_leg_toml(name: str, tower_x_m: tuple[float, float], horizon_s: float, dt_s: float) -> str:
+    """A scenario TOML: a straight 400 m leg north at 40 m and 17 m/s past a 20 m tower (y 190-210, 60 m tall)
+    spanning x ``tower_x_m`` (CMAC origin, a_max 2, margin 2 m)."""
+    return f"""
+name = "{name}"
+[origin]
+lat_deg = -35.363261
+lon_deg = 149.165230
+alt_amsl_m = 584.0
+[vehicle]
+v_max_m_s = 36.0
+a_max_m_s2 = [2.0, 2.0, 2.0]
+[start]
+pos_m = [0.0, 0.0, 40.0]
+vel_m_s = [0.0, 17.0, 0.0]
+[goal]
+pos_m = [0.0, 400.0, 40.0]
+[planner]
+horizon_s = {horizon_s}
+dt_s = {dt_s}
+safety_margin_m = 2.0
+[[obstacles]]
+name = "tower"
+min_m = [{tower_x_m[0]}, 190.0, 0.0]
+max_m = [{tower_x_m[1]}, 210.0, 60.0]
+"""
+
+
 @functools.lru_cache(maxsize=None)
 def _paper(n: int):
     from mavplan.core.scenario import load_scenario

@@ -14,33 +14,11 @@ from mavplan.mission.options import MissionOptions
 
 from flight.test_flight import mission as straight_mission  # noqa: E402  (tests/ is on sys.path under pytest)
 from flight.test_flight import scenario as flight_scenario
-from conftest import MISSIONS  # noqa: E402
+from conftest import MISSIONS, tower_leg_toml  # noqa: E402
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
 
-SCENARIO_WITH_BOX = """
-name = "into-a-box"
-[origin]
-lat_deg = -35.363261
-lon_deg = 149.165230
-alt_amsl_m = 584.0
-[vehicle]
-v_max_m_s = 36.0
-a_max_m_s2 = [2.0, 2.0, 2.0]
-[start]
-pos_m = [0.0, 0.0, 40.0]
-vel_m_s = [0.0, 17.0, 0.0]
-[goal]
-pos_m = [0.0, 400.0, 40.0]
-[planner]
-horizon_s = 30.0
-dt_s = 0.15
-safety_margin_m = 2.0
-[[obstacles]]
-name = "tower"
-min_m = [-10.0, 190.0, 0.0]
-max_m = [10.0, 210.0, 60.0]
-"""
+SCENARIO_WITH_BOX = tower_leg_toml("into-a-box", (-10.0, 10.0), horizon_s=30.0, dt_s=0.15)
 
 
 def _plan_file(tmp_path, paper_plan_of, n):

@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import pytest
 
+from conftest import tower_leg_toml
 from mavplan.cli import main
 from mavplan.core.scenario import load_scenario
 from mavplan.mission.build import build_mission
@@ -18,29 +19,7 @@ from mavplan.validate import ENTERS, fly_and_judge
 
 pytestmark = [pytest.mark.slow, pytest.mark.sim]
 # A straight 400 m leg passing 3 m beside a tower: it flies by with about 2.7 m to spare, under the 3 m floor
-SIDE_BOX = """
-name = "side-box"
-[origin]
-lat_deg = -35.363261
-lon_deg = 149.165230
-alt_amsl_m = 584.0
-[vehicle]
-v_max_m_s = 36.0
-a_max_m_s2 = [2.0, 2.0, 2.0]
-[start]
-pos_m = [0.0, 0.0, 40.0]
-vel_m_s = [0.0, 17.0, 0.0]
-[goal]
-pos_m = [0.0, 400.0, 40.0]
-[planner]
-horizon_s = 24.0
-dt_s = 0.3
-safety_margin_m = 2.0
-[[obstacles]]
-name = "tower"
-min_m = [3.0, 190.0, 0.0]
-max_m = [23.0, 210.0, 60.0]
-"""
+SIDE_BOX = tower_leg_toml("side-box", (3.0, 23.0), horizon_s=24.0, dt_s=0.3)
 FLOOR = 3.0
 
 
