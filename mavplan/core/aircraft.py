@@ -46,6 +46,7 @@ class AircraftEnvelope:
     bank_max_deg: float
     accel_max_m_s2: float | None = None
     decel_max_m_s2: float | None = None
+    sink_rate_at_airspeed_min_m_s: float | None = None
 
     @property
     def turn_accel_max_m_s2(self) -> float:

@@ -56,6 +56,10 @@ class Vehicle:
     [−``sink_rate_max_m_s``, ``climb_rate_max_m_s``], ``|a_xy| ≤ g·tan(bank_max_deg)``, and the along-track
     acceleration d|v_xy|/dt within [−``decel_max_m_s2``, ``accel_max_m_s2``].  ``aircraft`` names the
     bundled aircraft (``mavplan.core.aircraft``) the values were taken from.
+
+    ``sink_rate_at_airspeed_min_m_s`` (optional) makes the sink limit depend on the speed, as an aircraft at idle
+    throttle glides: ``sink_limit_m_s(V)`` rises linearly from it at ``airspeed_min_m_s`` to ``sink_rate_max_m_s``
+    at ``airspeed_max_m_s`` (``sink_limit_m_s``).
     """
 
     v_max_m_s: float
@@ -67,6 +71,7 @@ class Vehicle:
     bank_max_deg: float | None = None
     accel_max_m_s2: float | None = None
     decel_max_m_s2: float | None = None
+    sink_rate_at_airspeed_min_m_s: float | None = None
     aircraft: str | None = None
 
     @property
@@ -79,6 +84,17 @@ class Vehicle:
     def turn_accel_max_m_s2(self) -> float | None:
         """g·tan(bank_max_deg), the largest horizontal acceleration, or ``None`` without a bank limit."""
         return None if self.bank_max_deg is None else G_M_S2 * math.tan(math.radians(self.bank_max_deg))
+
+    def sink_limit_m_s(self, speed_xy_m_s: float) -> float | None:
+        """The largest sink rate at horizontal speed ``speed_xy_m_s`` (m/s, clipped to the airspeed band): the line
+        from ``sink_rate_at_airspeed_min_m_s`` at ``airspeed_min_m_s`` to ``sink_rate_max_m_s`` at
+        ``airspeed_max_m_s``, or the constant ``sink_rate_max_m_s`` without the first (``None``: no sink limit)."""
+        top, low = self.sink_rate_max_m_s, self.sink_rate_at_airspeed_min_m_s
+        if top is None or low is None:
+            return top
+        lo, hi = self.airspeed_min_m_s, self.airspeed_max_m_s
+        share = min(max((speed_xy_m_s - lo) / (hi - lo), 0.0), 1.0)  # type: ignore[operator]
+        return low + (top - low) * share
 
 
 @dataclass(frozen=True)
@@ -175,7 +191,7 @@ class Scenario:
 # ---------------------------------------------------------------------------------------------- loading
 
 _ENVELOPE_KEYS = ("airspeed_min_m_s", "airspeed_max_m_s", "climb_rate_max_m_s", "sink_rate_max_m_s", "bank_max_deg",
-                  "accel_max_m_s2", "decel_max_m_s2")
+                  "accel_max_m_s2", "decel_max_m_s2", "sink_rate_at_airspeed_min_m_s")
 _TOP = {"name", "origin", "vehicle", "start", "goal", "planner", "obstacles"}
 _SECTIONS: dict[str, tuple[set[str], set[str]]] = {  # section: (required keys, optional keys)
     "origin": ({"lat_deg", "lon_deg", "alt_amsl_m"}, set()),
@@ -378,6 +394,14 @@ def _vehicle(ck: _Checker, v: dict[str, Any]) -> Vehicle:
     for k in ("accel_max_m_s2", "decel_max_m_s2"):
         if k in env and not lo:  # the along-track direction is the heading, defined only at a speed > 0
             raise ck.fail(f"vehicle.{k}", "an along-track limit needs vehicle.airspeed_min_m_s (> 0)")
+    if "sink_rate_at_airspeed_min_m_s" in env:
+        low, top = env["sink_rate_at_airspeed_min_m_s"], env.get("sink_rate_max_m_s")
+        if lo is None or hi is None or top is None:
+            raise ck.fail("vehicle.sink_rate_at_airspeed_min_m_s", "a speed-dependent sink limit needs "
+                          "vehicle.airspeed_min_m_s, airspeed_max_m_s and sink_rate_max_m_s")
+        if not low <= top:
+            raise ck.fail("vehicle.sink_rate_at_airspeed_min_m_s", f"{low:g} m/s must not be above "
+                          f"sink_rate_max_m_s {top:g} m/s (the sink limit at airspeed_max_m_s)")
     return Vehicle(ck.number(v["v_max_m_s"], "vehicle.v_max_m_s", positive=True),
                    ck.vec3(v["a_max_m_s2"], "vehicle.a_max_m_s2", positive=True), aircraft=name, **env)
 
@@ -397,8 +421,12 @@ def envelope_problem(vehicle: Vehicle, vel_m_s: Any) -> str | None:
         return f"horizontal speed {h:.3f} m/s is above vehicle.airspeed_max_m_s {hi:g}"
     if vehicle.climb_rate_max_m_s is not None and vz > vehicle.climb_rate_max_m_s * (1 + ENVELOPE_TOL):
         return f"climb rate {vz:.3f} m/s is above vehicle.climb_rate_max_m_s {vehicle.climb_rate_max_m_s:g}"
-    if vehicle.sink_rate_max_m_s is not None and -vz > vehicle.sink_rate_max_m_s * (1 + ENVELOPE_TOL):
-        return f"sink rate {-vz:.3f} m/s is above vehicle.sink_rate_max_m_s {vehicle.sink_rate_max_m_s:g}"
+    sink = vehicle.sink_limit_m_s(h)
+    if sink is not None and -vz > sink * (1 + ENVELOPE_TOL):
+        if vehicle.sink_rate_at_airspeed_min_m_s is None:
+            return f"sink rate {-vz:.3f} m/s is above vehicle.sink_rate_max_m_s {sink:g}"
+        return (f"sink rate {-vz:.3f} m/s is above {sink:.3f} m/s, the sink limit at {h:.2f} m/s "
+                f"(vehicle.sink_rate_at_airspeed_min_m_s … sink_rate_max_m_s)")
     return None
 
 
