@@ -201,17 +201,24 @@ def path_accelerations(t_s: np.ndarray, vel_m_s: np.ndarray, window_s: float) ->
     return (v[hi] - v[lo]) / span[:, None]
 
 
+def obstacle_names(scenario: Scenario) -> list[str]:
+    """The name of each obstacle in a report's ``obstacles`` (boxes, then solids: ``Scenario.margin_of``'s
+    numbering): its own name, else ``obstacles[i]`` for box i or ``solids[s]`` for solid s."""
+    return [b.name or f"obstacles[{i}]" for i, b in enumerate(scenario.obstacles)] + \
+        [s.name or f"solids[{i}]" for i, s in enumerate(scenario.solids)]
+
+
 def _clearances(scenario: Scenario, pos: np.ndarray, t: np.ndarray, failures: list[str]
                 ) -> tuple[list[ObstacleClearance], np.ndarray]:
     """Per real box and solid: the closest approach (and where the track entered it); the clearance series (M,).
-    The margin used is against the box's own safety margin (``Scenario.margin_of``)."""
+    The margin used is against the obstacle's own safety margin (``Scenario.margin_of``, boxes then solids)."""
     obstacles = []
     clearance = np.full(len(t), np.inf)
-    shapes = [(box, box.name or f"obstacles[{i}]", scenario.margin_of(i), points_signed_distance(pos, box),
+    shapes = [(scenario.margin_of(i), points_signed_distance(pos, box),
                lambda a, b, box=box: segment_intersects_box(a, b, box)) for i, box in enumerate(scenario.obstacles)]
-    shapes += [(s, s.name or f"solids[{i}]", scenario.planner.safety_margin_m, solid_signed_distance(pos, s),
-                s.segment_intersects) for i, s in enumerate(scenario.solids)]
-    for _, name, d, sd, crosses in shapes:
+    shapes += [(scenario.solid_margin_of(i), solid_signed_distance(pos, s), s.segment_intersects)
+               for i, s in enumerate(scenario.solids)]
+    for name, (d, sd, crosses) in zip(obstacle_names(scenario), shapes):
         clearance = np.minimum(clearance, sd)
         j = int(np.argmin(sd))
         c = float(sd[j])

@@ -2,7 +2,8 @@
 
 A table with ``polygon_m`` (ENU metres) or ``polygon_lat_lon_deg`` (WGS84, about the scenario's origin) is a
 ``PolygonPrism``; one with ``center_m`` or ``center_lat_lon_deg`` and ``radius_m`` is a ``Cylinder``.  Both take
-``z_max_m`` (required), ``z_min_m`` (default 0) and ``name``; a polygon may also take ``holes_m``.  Boxes
+``z_max_m`` (required), ``z_min_m`` (default 0), ``name`` and ``margin_m`` (its own safety margin, finite and
+≥ 0; absent: ``planner.safety_margin_m``); a polygon may also take ``holes_m``.  Boxes
 (``min_m`` / ``max_m``) stay in ``mavplan.core.scenario``.  Every problem is an ``InputError`` of one line naming
 the file and the obstacle.
 """
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import Any, Iterable
+from typing import Any, Iterable, Sequence
 
 import numpy as np
 
@@ -21,7 +22,7 @@ from mavplan.errors import InputError
 
 POLYGON_KEYS = {"polygon_m", "polygon_lat_lon_deg"}
 CYLINDER_KEYS = {"center_m", "center_lat_lon_deg"}
-_COMMON = {"z_min_m", "z_max_m", "name"}
+_COMMON = {"z_min_m", "z_max_m", "name", "margin_m"}
 _POLYGON_ALLOWED = POLYGON_KEYS | _COMMON | {"holes_m"}
 _CYLINDER_ALLOWED = CYLINDER_KEYS | _COMMON | {"radius_m"}
 POS_TOL_M = 1e-4
@@ -82,8 +83,16 @@ def parse_solid(table: dict[str, Any], where: str, origin: Origin, source: str =
             raise InputError(f"{prefix}.{req}: missing required key")
     z_min = _number(table.get("z_min_m", 0.0), f"{prefix}.z_min_m")
     z_max = _number(table["z_max_m"], f"{prefix}.z_max_m")
-    key = given[0]
-    where_named = f"{source}: {label(where, name)}"
+    margin = _number(table["margin_m"], f"{prefix}.margin_m") if "margin_m" in table else None
+    if margin is not None and margin < 0:
+        raise InputError(f"{prefix}.margin_m: must be >= 0, got {table['margin_m']}")
+    return replace(_shape(table, prefix, given[0], is_poly, z_min, z_max, name, f"{source}: {label(where, name)}",
+                          origin), margin_m=margin)
+
+
+def _shape(table: dict[str, Any], prefix: str, key: str, is_poly: bool, z_min: float, z_max: float, name: str,
+           where_named: str, origin: Origin) -> Solid:
+    """The polygon or cylinder of a table whose keys ``parse_solid`` has checked (``key``: its outline's)."""
     if is_poly:
         pts = _pairs(table[key], f"{prefix}.{key}")
         if key == "polygon_lat_lon_deg":
@@ -102,14 +111,21 @@ def parse_solid(table: dict[str, Any], where: str, origin: Origin, source: str =
     return cylinder(centre, _number(table["radius_m"], f"{prefix}.radius_m"), z_min, z_max, name, where=where_named)
 
 
+def own_margin(solid: Solid, margin_m: float) -> float:
+    """The solid's own ``margin_m``, else ``margin_m`` (the scenario's ``planner.safety_margin_m``)."""
+    return margin_m if solid.margin_m is None else solid.margin_m
+
+
 def check_clear(solids: Iterable[tuple[str, Solid]], margin_m: float, points: dict[str, tuple[float, float, float]],
                 source: str) -> None:
-    """``InputError`` when a point (start, goal) lies inside a solid grown by the margin; names both.
+    """``InputError`` when a point (start, goal) lies inside a solid grown by its margin (its own, else
+    ``margin_m``); names both.
 
     ``solids``: (where, solid) pairs, ``where`` as the file has it (``obstacles[3]``)."""
     for where, solid in solids:
+        d = own_margin(solid, margin_m)
         for what, pt in points.items():
-            if any(p.inflated(margin_m).contains(np.asarray(pt, float), tol_m=0.0)[0] for p in solid.pieces):
+            if any(p.inflated(d).contains(np.asarray(pt, float), tol_m=0.0)[0] for p in solid.pieces):
                 raise InputError(f"{source}: {what} {list(pt)} is inside {label(where, solid.name)} "
                                  "grown by the safety margin")
 
@@ -123,10 +139,11 @@ def with_solids(scenario: Any, solids: Iterable[Solid], source: str) -> Any:
     return replace(scenario, solids=tuple(scenario.solids) + new)
 
 
-def plan_problems(solids: tuple[Solid, ...], margin_m: float, pos_m: np.ndarray, vel_m_s: np.ndarray,
-                  acc_m_s2: np.ndarray, dt_s: float, first_index: int = 0
+def plan_problems(solids: tuple[Solid, ...], margins_m: float | Sequence[float], pos_m: np.ndarray,
+                  vel_m_s: np.ndarray, acc_m_s2: np.ndarray, dt_s: float, first_index: int = 0
                   ) -> tuple[list[str], list[tuple[int, int, int]]]:
-    """Check a plan (pos, vel (N+1, 3), acc (N, 3)) against the solids.
+    """Check a plan (pos, vel (N+1, 3), acc (N, 3)) against the solids, each grown by its margin: ``margins_m[s]``
+    (metres; ``Scenario.solid_margin_of``), or one number for all.
 
     Returns (problems, cuts): every step must be outside every grown piece; the segment and the exact arc
     between two steps must miss every *real* solid (the exact circle of a cylinder).  ``cuts`` holds
@@ -139,10 +156,11 @@ def plan_problems(solids: tuple[Solid, ...], margin_m: float, pos_m: np.ndarray,
     bulge = 0.125 * np.abs(acc) * dt_s * dt_s + 1e-6
     seg_lo = np.minimum(pos[:-1], pos[1:]) - bulge
     seg_hi = np.maximum(pos[:-1], pos[1:]) + bulge
+    margins = [float(margins_m)] * len(solids) if isinstance(margins_m, (int, float)) else list(margins_m)
     for s, solid in enumerate(solids):
         name = label(f"obstacle {first_index + s}", solid.name)
         for piece in solid.pieces:
-            inside = piece.inflated(margin_m).contains(pos, tol_m=POS_TOL_M)
+            inside = piece.inflated(margins[s]).contains(pos, tol_m=POS_TOL_M)
             if np.any(inside):
                 k = int(np.argmax(inside))
                 problems.append(f"step {k} at {np.round(pos[k], 3).tolist()} is inside {name} grown by the margin")
@@ -170,5 +188,5 @@ def solid_to_dict(solid: Solid) -> dict[str, Any]:
     return solid.to_dict()
 
 
-__all__ = ["Cylinder", "PolygonPrism", "Prism", "Solid", "check_clear", "is_solid_table", "parse_solid",
+__all__ = ["Cylinder", "PolygonPrism", "Prism", "Solid", "check_clear", "is_solid_table", "own_margin", "parse_solid",
            "plan_problems", "solid_to_dict", "with_solids"]

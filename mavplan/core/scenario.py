@@ -133,27 +133,36 @@ class Scenario:
     obstacles: tuple[Box, ...] = field(default_factory=tuple)
     source: str = "<scenario>"
     solids: tuple[Solid, ...] = field(default_factory=tuple)
-    """Polygon and cylinder obstacles (``mavplan.core.obstacles``), grown by ``planner.safety_margin_m``."""
+    """Polygon and cylinder obstacles (``mavplan.core.obstacles``), each grown by ``solid_margin_of``."""
 
     def margin_of(self, b: int) -> float:
-        """The safety margin of obstacle ``b``: its own ``margin_m``, else ``planner.safety_margin_m``."""
-        m = self.obstacles[b].margin_m
+        """The safety margin of obstacle ``b`` (boxes first, then solid s as ``len(obstacles) + s``, as
+        ``mavplan.plan.verify`` numbers them): its own ``margin_m``, else ``planner.safety_margin_m``."""
+        nb = len(self.obstacles)
+        m = self.obstacles[b].margin_m if b < nb else self.solids[b - nb].margin_m
         return self.planner.safety_margin_m if m is None else m
+
+    def solid_margin_of(self, s: int) -> float:
+        """The safety margin of ``solids[s]``: its own ``margin_m``, else ``planner.safety_margin_m``."""
+        return self.margin_of(len(self.obstacles) + s)
 
     @property
     def inflated_obstacles(self) -> tuple[Box, ...]:
         return tuple(box.inflated(self.margin_of(b)) for b, box in enumerate(self.obstacles))
 
     def with_margins(self, margins_m: dict[int, float]) -> "Scenario":
-        """A new scenario whose obstacles ``b`` have their own safety margin ``margins_m[b]`` (metres, ≥ 0)."""
-        boxes = list(self.obstacles)
+        """A new scenario whose obstacles ``b`` (numbered as in ``margin_of``) have their own safety margin
+        ``margins_m[b]`` (metres, ≥ 0)."""
+        shapes: list[Any] = list(self.obstacles) + list(self.solids)
+        nb = len(self.obstacles)
         for b, m in margins_m.items():
-            if not 0 <= b < len(boxes):
-                raise InputError(f"{self.source}: with_margins: no obstacle {b} (the scenario has {len(boxes)})")
+            if not 0 <= b < len(shapes):
+                raise InputError(f"{self.source}: with_margins: no obstacle {b} (the scenario has {len(shapes)})")
             if not (isinstance(m, (int, float)) and math.isfinite(m) and m >= 0):
-                raise InputError(f"{self.source}: with_margins: obstacles[{b}] margin must be >= 0 m, got {m!r}")
-            boxes[b] = replace(boxes[b], margin_m=float(m))
-        return replace(self, obstacles=tuple(boxes))
+                where = f"obstacles[{b}]" if b < nb else f"solids[{b - nb}]"
+                raise InputError(f"{self.source}: with_margins: {where} margin must be >= 0 m, got {m!r}")
+            shapes[b] = replace(shapes[b], margin_m=float(m))
+        return replace(self, obstacles=tuple(shapes[:nb]), solids=tuple(shapes[nb:]))
 
     def to_dict(self) -> dict[str, Any]:
         """The scenario as the mapping its TOML file holds (``scenario_from_dict`` reads it back)."""

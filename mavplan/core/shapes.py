@@ -139,6 +139,8 @@ class PolygonPrism:
     z_max_m: float
     holes_m: tuple[XY, ...] = ()
     name: str = ""
+    margin_m: float | None = None
+    """This obstacle's own safety margin (m); ``None``: the scenario's ``planner.safety_margin_m``."""
 
     @cached_property
     def footprint(self) -> Polygon:
@@ -162,7 +164,7 @@ class PolygonPrism:
         d: dict = {"polygon_m": [list(v) for v in self.outline_m], "z_min_m": self.z_min_m, "z_max_m": self.z_max_m}
         if self.holes_m:
             d["holes_m"] = [[list(v) for v in h] for h in self.holes_m]
-        return {**d, **({"name": self.name} if self.name else {})}
+        return {**d, **_name_and_margin(self)}
 
 
 @dataclass(frozen=True)
@@ -175,6 +177,8 @@ class Cylinder:
     z_max_m: float
     name: str = ""
     sides: int = field(default=CYLINDER_SIDES)
+    margin_m: float | None = None
+    """This obstacle's own safety margin (m); ``None``: the scenario's ``planner.safety_margin_m``."""
 
     @cached_property
     def pieces(self) -> tuple[Prism, ...]:
@@ -222,10 +226,16 @@ class Cylinder:
     def to_dict(self) -> dict:
         d = {"center_m": list(self.center_m), "radius_m": self.radius_m, "z_min_m": self.z_min_m,
              "z_max_m": self.z_max_m}
-        return {**d, **({"name": self.name} if self.name else {})}
+        return {**d, **_name_and_margin(self)}
 
 
 Solid = Union[PolygonPrism, Cylinder]
+
+
+def _name_and_margin(solid: Solid) -> dict:
+    """The optional keys of a solid's table: ``name`` and its own ``margin_m`` when it has them."""
+    return {**({"name": solid.name} if solid.name else {}),
+            **({"margin_m": solid.margin_m} if solid.margin_m is not None else {})}
 
 
 # ------------------------------------------------------------------------------------- checked builders

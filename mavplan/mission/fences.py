@@ -91,8 +91,8 @@ def fence_items(scenario: Scenario, flown_m: np.ndarray,
         polygons.append(_geo(scenario, [(box.min_m[0], box.min_m[1]), (box.max_m[0], box.min_m[1]),
                                         (box.max_m[0], box.max_m[1]), (box.min_m[0], box.max_m[1])]))
     circles: list[mi.MissionItem] = []
-    m = scenario.planner.safety_margin_m
     for s, solid in enumerate(scenario.solids):
+        m = scenario.solid_margin_of(s)
         tall = tuple((solid_label(scenario, s), Prism(p.xy_m, -1e9, 1e9, p.margin_m + m)) for p in solid.pieces)
         crossed = any(solid_hit(a, b, tall) is not None for a, b in legs)
         if not crossed and loiter_center_m is not None and loiter_radius_m is not None:

@@ -77,9 +77,8 @@ def added_leg_blocker(scenario: Scenario, a: np.ndarray, b: np.ndarray,
 
 
 def grown_pieces(scenario: Scenario) -> tuple[tuple[str, Prism], ...]:
-    """(label, piece grown by the safety margin) for every convex piece of every solid of ``scenario``."""
-    m = scenario.planner.safety_margin_m
-    return tuple((solid_label(scenario, s), piece.inflated(m))
+    """(label, piece grown by its solid's safety margin) for every convex piece of every solid of ``scenario``."""
+    return tuple((solid_label(scenario, s), piece.inflated(scenario.solid_margin_of(s)))
                  for s, solid in enumerate(scenario.solids) for piece in solid.pieces)
 
 

@@ -111,16 +111,20 @@ def lower_bound(scenario: Scenario, time_limit_s: float) -> float:
     it finishes); the better bound is returned (0 when neither proves one).
     """
     t_end = time.monotonic() + time_limit_s
-    d = scenario.planner.safety_margin_m
     boxes: list[tuple[Box, Box | Prism]] = [(b, g) for b, g in zip(scenario.obstacles, scenario.inflated_obstacles)]
-    centred = boxes + [(b, p.inflated(d)) for solid in scenario.solids for p in solid.pieces
-                       if (b := _inner_box(p, d)) is not None]
+    pieces = _pieces_and_margins(scenario)
+    centred = boxes + [(b, p.inflated(d)) for p, d in pieces if (b := _inner_box(p, d)) is not None]
     best = _relaxed_bound(scenario, centred, time.monotonic() + (CENTRED_SHARE if STRIPS else 1.0) * time_limit_s)
     if STRIPS:
-        stairs = boxes + [(b, p.inflated(d)) for solid in scenario.solids for p in solid.pieces
+        stairs = boxes + [(b, p.inflated(d)) for p, d in pieces
                           for b in [_inner_box(p, d)] + _strip_boxes(p, d) if b is not None]
         best = max(best, _relaxed_bound(scenario, stairs, t_end))
     return best
+
+
+def _pieces_and_margins(scenario: Scenario) -> list[tuple[Prism, float]]:
+    """(real piece, its solid's margin ``Scenario.solid_margin_of``, m) for every piece of every solid."""
+    return [(p, scenario.solid_margin_of(s)) for s, solid in enumerate(scenario.solids) for p in solid.pieces]
 
 
 CENTRED_SHARE = 0.5
@@ -175,12 +179,12 @@ def box_plan(scenario: Scenario, time_limit_s: float) -> Trajectory | None:
     """A quick safe plan: every piece replaced by the box around it grown by the margin (the search of
     ``mavplan.plan.search``, which is fast on boxes).  The grown box holds the grown piece and the box it
     stands on holds the real piece, so the plan is safe for the real shapes too.  None when it finds none."""
-    d = scenario.planner.safety_margin_m
     boxes = []
-    for solid in scenario.solids:
+    for s, solid in enumerate(scenario.solids):
+        d = scenario.solid_margin_of(s)
         for p in solid.pieces:
             lo, hi = p.inflated(d).bounds_m
-            boxes.append(Box(tuple(lo + d), tuple(hi - d), solid.name))
+            boxes.append(Box(tuple(lo + d), tuple(hi - d), solid.name, d))
     boxed = replace(scenario, obstacles=tuple(scenario.obstacles) + tuple(boxes), solids=())
     try:
         return solve.plan(boxed, time_limit_s=time_limit_s, quiet=True)

@@ -66,13 +66,12 @@ class Grown:
 
     @classmethod
     def of(cls, scenario: Scenario) -> "Grown":
-        d = scenario.planner.safety_margin_m
         keys: list[tuple] = [("box", b) for b in range(len(scenario.obstacles))]
         shapes = [Prism.from_box(g.min_m, g.max_m) for g in scenario.inflated_obstacles]
         for s, solid in enumerate(scenario.solids):
             for j, piece in enumerate(solid.pieces):
                 keys.append(("piece", s, j))
-                shapes.append(piece.inflated(d))
+                shapes.append(piece.inflated(scenario.solid_margin_of(s)))
         lo = np.array([p.bounds_m[0] for p in shapes]).reshape(-1, 3)
         hi = np.array([p.bounds_m[1] for p in shapes]).reshape(-1, 3)
         return cls(keys, shapes, lo, hi)
@@ -241,7 +240,7 @@ def lazy_solve(scenario: Scenario, steps: tuple[int, ...], grown: Grown, chosen:
     rules = Rules()
     out = LazyResult(best, lower)
     boxes_only = replace(scenario, solids=())
-    d = scenario.planner.safety_margin_m
+    margins = [scenario.solid_margin_of(s) for s in range(len(scenario.solids))]
     add = 1
     for rnd in range(1, MAX_ROUNDS + 1):
         if out.plan is not None and out.plan.objective <= out.bound * (1 + solve.MIP_REL_GAP) + 1e-9:
@@ -285,7 +284,7 @@ def lazy_solve(scenario: Scenario, steps: tuple[int, ...], grown: Grown, chosen:
         at_steps = _missing(grown.entered_steps(traj, arcs=False), chosen, windows)
         if not at_steps:  # a plan of the full step-wise problem: check between steps
             rep = verify.verify(boxes_only, traj)
-            problems, cuts = plan_problems(scenario.solids, d, traj.pos_m, traj.vel_m_s, traj.acc_m_s2, traj.dt_s,
+            problems, cuts = plan_problems(scenario.solids, margins, traj.pos_m, traj.vel_m_s, traj.acc_m_s2, traj.dt_s,
                                            first_index=len(scenario.obstacles))
             if rep.ok and not problems:
                 if verify.verify(scenario, traj).ok and (out.plan is None or traj.objective < out.plan.objective):

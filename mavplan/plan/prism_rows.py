@@ -2,7 +2,7 @@
 ``mavplan.plan.prism_lazy`` build every model with them).
 
 For every step k and every convex piece it can reach, the piece's avoidance over its half-spaces
-``n_f · p >= c_f + d``:
+``n_f · p >= c_f + d`` (d the solid's margin, ``Scenario.solid_margin_of``):
 
     n_f · p_k >= c_f + d - M_f (1 - s_kf),   Σ_f s_kf >= 1,   M_f = c_f + d - min over step k's reach of n_f · p
 
@@ -51,7 +51,6 @@ def add_solids(scenario: Scenario, model: milp.Model, intersample: frozenset[tup
     """
     lay = model.layout
     n = scenario.planner.n_steps
-    d = scenario.planner.safety_margin_m
     amax = np.asarray(scenario.vehicle.a_max_m_s2, float)
     cols_p = np.array([[lay.pos(k, i) for i in range(3)] for k in range(n + 1)])
     lo, hi = model.col_lo[cols_p], model.col_hi[cols_p]
@@ -100,6 +99,7 @@ def add_solids(scenario: Scenario, model: milp.Model, intersample: frozenset[tup
 
     for s, solid in enumerate(scenario.solids):
         name = label(f"obstacle {len(scenario.obstacles) + s}", solid.name)
+        d = scenario.solid_margin_of(s)
         for j, piece in enumerate(solid.pieces):
             if pieces is not None and (s, j) not in pieces:
                 continue
@@ -114,7 +114,7 @@ def add_solids(scenario: Scenario, model: milp.Model, intersample: frozenset[tup
             continue
         real: Prism = scenario.solids[s].pieces[j]
         normals, offs = real.faces
-        offs = offs + np.maximum(d, _bulge(normals, amax, scenario.planner.dt_s))
+        offs = offs + np.maximum(scenario.solid_margin_of(s), _bulge(normals, amax, scenario.planner.dt_s))
         avoid((k, k + 1), normals, offs, label(f"obstacle {len(scenario.obstacles) + s}", scenario.solids[s].name))
 
     ncol = n0 + n_new

@@ -186,7 +186,8 @@ def verify(scenario: Scenario, traj: Trajectory) -> Report:
                 problems.append(f"the {what} from step {k} to {k + 1} cuts obstacle {b}")
                 cuts.append((k, b))
     if scenario.solids:  # polygons and cylinders: grown pieces at the steps, the real shapes between them
-        problems += plan_problems(scenario.solids, pl.safety_margin_m, pos, vel, acc, dt,
+        margins = [scenario.solid_margin_of(s) for s in range(len(scenario.solids))]
+        problems += plan_problems(scenario.solids, margins, pos, vel, acc, dt,
                                   first_index=len(scenario.obstacles))[0]
     return Report(tuple(problems), tuple(cuts), tuple(arc_cuts))
 

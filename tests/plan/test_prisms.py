@@ -10,7 +10,7 @@ from shapely.geometry import LineString, Point
 
 from mavplan.core.scenario import scenario_from_dict
 from mavplan.errors import InputError
-from mavplan.plan import prisms, verify
+from mavplan.plan import prism_bounds, prisms, verify
 from mavplan.plan.solve import plan
 
 BASE = {
@@ -67,6 +67,39 @@ def test_a_box_given_as_a_polygon_has_the_same_optimum_as_the_box(milp_only, mon
     as_poly = plan(scenario_from_dict(d), time_limit_s=60, quiet=True)
     assert as_box.status == as_poly.status == "optimal"
     assert as_poly.objective == pytest.approx(as_box.objective, rel=2e-4)
+
+
+MAST_BESIDE = {"name": "mast", "center_m": [50.0, 30.0], "radius_m": 8.0, "z_min_m": 0.0, "z_max_m": 60.0}
+"""A mast whose axis is 15 m beside the straight path (y = 15 m)."""
+
+
+@pytest.mark.parametrize("milp_only", [False, True])
+def test_a_solid_s_own_bigger_margin_is_kept_by_every_planner_path(milp_only, monkeypatch) -> None:  # noqa: ANN001
+    """With the planner's 2 m the mast is passed 15 m from its axis; with its own margin_m 9 m every step keeps
+    17 m (the 16-gon grown by 9 m holds that disc), by the first plan, the bound and the MILP alike."""
+    if milp_only:
+        monkeypatch.setattr(prisms, "box_plan", lambda *a: None)
+        monkeypatch.setattr(prisms, "lower_bound", lambda *a: 0.0)
+    d = copy.deepcopy(BASE)
+    d["obstacles"] = [dict(MAST_BESIDE)]
+    plain_s = scenario_from_dict(copy.deepcopy(d))
+    plain = plan(plain_s, time_limit_s=60, quiet=True)
+    d["obstacles"][0]["margin_m"] = 9.0
+    s = scenario_from_dict(d)
+    assert s.solid_margin_of(0) == 9.0 and plain_s.solid_margin_of(0) == 2.0
+    traj = plan(s, time_limit_s=60, quiet=True)
+
+    def axis_m(t):  # noqa: ANN001, ANN202 - the steps' horizontal distances to the mast's axis
+        return np.hypot(t.pos_m[:, 0] - 50.0, t.pos_m[:, 1] - 30.0)
+
+    assert np.min(axis_m(plain)) < 16.0 and np.min(axis_m(traj)) >= 17.0 - 1e-4
+    assert traj.objective > plain.objective and traj.status == "optimal"
+    verify.check(s, traj)
+    assert any("inside obstacle 0 'mast' grown by the margin" in p for p in verify.verify(s, plain).problems)
+    if not milp_only:
+        first = prism_bounds.box_plan(s, 10.0)
+        assert first is not None and np.min(axis_m(first)) >= 17.0 - 1e-4
+        assert prism_bounds.lower_bound(plain_s, 10.0) < prism_bounds.lower_bound(s, 10.0) <= traj.objective + 1e-6
 
 
 def test_a_mast_on_the_start_is_refused_before_solving() -> None:
