@@ -1,21 +1,23 @@
 """Plan until flown-safe (``mavplan plan SCEN --validate``): fly the mission calm and on seeded draws, grow the
-margin of every box a flight came too close to by the measured excursion, solve again.
+margin of every obstacle (box, polygon or cylinder) a flight came too close to by the measured excursion, solve
+again.
 
 One round: plan → mission → ``fly_many`` over the calm flight plus ``seeds`` draws (wind ``wind_m_s`` from a
 direction drawn uniformly on 0–360° per seed, ``turbulence`` seeded by the seed; seeds 0..N-1, so seeds from N
-on were never flown).  For each box b, c_b = the least clearance any flight kept to it, or lower: mean − z·std of
-the seeded flights' clearances to it (``tail_z``; default 0: the least only; 2.33: a normal fit's 1-in-100
-flight).  The round passes when every flight's verdict passes and every c_b ≥ ``floor_m``.  Otherwise each box with c_b < ``floor_m`` gets the
+on were never flown).  For each obstacle b (boxes, then solids: ``Scenario.margin_of``'s numbering), c_b = the
+least clearance any flight kept to its real shape, or lower: mean − z·std of the seeded flights' clearances to it
+(``tail_z``; default 0: the least only; 2.33: a normal fit's 1-in-100 flight).  The round passes when every
+flight's verdict passes and every c_b ≥ ``floor_m``.  Otherwise each obstacle with c_b < ``floor_m`` gets the
 margin ``margin_b + (floor_m − c_b)``, rounded up to 0.1 m (``Scenario.with_margins``) and the next round solves
 again, up to ``max_rounds`` rounds.
 
 What a flight must show: the calm flight passes the whole verdict (``mavplan.validate``: clearance, ground, the goal
 within the margin, the accelerations and the envelope).  A flight in wind or turbulence must keep the floor to every
-real box, stay above the ground (and the floor height) and reach the goal's waypoint; how far it passes from the
+real obstacle, stay above the ground (and the floor height) and reach the goal's waypoint; how far it passes from the
 goal point is reported (the worst such miss, on stderr and in ``Round.worst_goal_miss_m``), not failed, because
 a margin cannot cure it and a fixed wing in a 5 m/s crosswind passes a few metres off any point it is sent to.
 A failure no margin can cure (a calm flight that fails, a windy one that never reaches the goal or hits the
-ground while no box is too close, or weather in which the start state cannot be flown) ends the loop at once.
+ground while no obstacle is too close, or weather in which the start state cannot be flown) ends the loop at once.
 No mission passes → ``ValidationFailed`` (exit 8); nothing is written by the caller.
 """
 
@@ -35,13 +37,14 @@ from mavplan.plan.solve import plan
 from mavplan.sweep.draws import LEVELS, WIND_MAX_M_S, Range, Weather, draw_weather
 from mavplan.sweep.engine import FlightError, FlightTask, fly_many
 from mavplan.sweep.options import FLOOR_M, GROWTH_STEP_M, ROUNDS, TAIL_Z
-from mavplan.validate import ENTERS, ValidationReport
+from mavplan.validate import ENTERS, ValidationReport, obstacle_names
 
 
 
 @dataclass(frozen=True)
 class Round:
-    """One plan-and-fly round: the margins planned with (per box, m), what the flights showed."""
+    """One plan-and-fly round: the margins planned with and the least clearance flown (m), per obstacle (boxes,
+    then solids: ``Scenario.margin_of``'s numbering), and what the flights showed."""
 
     margins_m: tuple[float, ...]
     flights: int
@@ -101,9 +104,9 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
     weathers = validation_weathers(wind_m_s, turbulence, seeds)
     current = scenario
     rounds: list[Round] = []
-    names = [b.name or f"obstacles[{i}]" for i, b in enumerate(scenario.obstacles)]
+    names = obstacle_names(scenario)
     for k in range(1, max_rounds + 1):
-        margins = tuple(current.margin_of(b) for b in range(len(current.obstacles)))
+        margins = tuple(current.margin_of(b) for b in range(len(names)))
         try:
             traj = plan(current, time_limit_s=time_limit_s, formulation=formulation, quiet=True)
             mission = make_mission(current, traj)
@@ -138,11 +141,11 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
                   file=sys.stderr)
         if ok:
             return SafeResult(current, traj, mission, tuple(rounds))
-        grow = {b: margins[b] + _step_up(floor_m - c) for b, c in enumerate(judged) if c < floor_m}
+        grow = {b: round(margins[b] + _step_up(floor_m - c), 9) for b, c in enumerate(judged) if c < floor_m}
         if not grow:
             w, why = blocking[0]
             raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: the flight in "
-                                   f"{_describe(w)} fails ({why}), and no box margin cures that")
+                                   f"{_describe(w)} fails ({why}), and no obstacle margin cures that")
         current = current.with_margins(grow)
     last = rounds[-1]
     raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights in {max_rounds} rounds: the "
@@ -155,7 +158,7 @@ def _blocking(scenario: Scenario, weather: Weather, r: ValidationReport) -> str 
     """Why flight ``r`` fails its validation apart from the clearance floor (None: it does not).  The calm flight
     answers for the whole verdict; a flight in wind or turbulence for the ground, the floor and reaching the goal."""
     if weather.wind_m_s == 0 and weather.turbulence == "none":
-        others = [f for f in r.failures if not f.startswith(ENTERS)]   # box entries are the floor's business
+        others = [f for f in r.failures if not f.startswith(ENTERS)]   # entries are the floor's business
         return others[0] if others else None
     floor = scenario.planner.floor_z_m or 0.0
     if r.min_height_m < max(0.0, floor):
@@ -166,7 +169,7 @@ def _blocking(scenario: Scenario, weather: Weather, r: ValidationReport) -> str 
 
 
 def _tail(seeded: list[ValidationReport], b: int, z: float) -> float:
-    """mean − z·std of the seeded flights' least clearances to box ``b`` (inf with fewer than 3 flights or z 0):
+    """mean − z·std of the seeded flights' least clearances to obstacle ``b`` (inf with fewer than 3 flights or z 0):
     the clearance a flight beyond the ones flown may come down to, if they were normal."""
     values = [r.obstacles[b].min_clearance_m for r in seeded]
     if z <= 0 or len(values) < 3 or not all(map(math.isfinite, values)):
@@ -181,8 +184,20 @@ def _step_up(excursion_m: float) -> float:
     return GROWTH_STEP_M * math.ceil(excursion_m / GROWTH_STEP_M - 1e-9)
 
 
+MARGINS_LISTED = 8
+"""Up to this many obstacles the margins line names each; beyond, it names those whose margin is not the most
+common one and counts the rest (a city of 200 polygons)."""
+
+
 def _margins_text(names: list[str], margins: tuple[float, ...]) -> str:
-    return ", ".join(f"{n} {m:.2f} m" for n, m in zip(names, margins))
+    """``tower 2.00 m, mast 3.10 m``: each obstacle's margin, or beyond ``MARGINS_LISTED`` obstacles only those
+    not at the most common margin, then ``and 197 others 2.00 m``."""
+    if len(names) <= MARGINS_LISTED:
+        return ", ".join(f"{n} {m:.2f} m" for n, m in zip(names, margins))
+    common = max(set(margins), key=margins.count)
+    own = [f"{n} {m:.2f} m" for n, m in zip(names, margins) if m != common]
+    rest = f"and {margins.count(common)} others" if own else f"all {len(names)}"
+    return ", ".join(own + [f"{rest} {common:.2f} m"])
 
 
 def from_args(args: argparse.Namespace, scenario: Scenario,
@@ -195,7 +210,7 @@ def from_args(args: argparse.Namespace, scenario: Scenario,
                           quiet=args.quiet)
     if not args.quiet:
         last = res.rounds[-1]
-        names = [b.name or f"obstacles[{i}]" for i, b in enumerate(scenario.obstacles)]
+        names = obstacle_names(scenario)
         print(f"{scenario.name}: flown-safe after {len(res.rounds)} round(s): margins "
               f"{_margins_text(names, res.margins_m)}; worst flight {last.worst.min_clearance_m:+.2f} m "
               f"({_describe(last.worst_weather)})", file=sys.stderr)
