@@ -11,9 +11,8 @@ from conftest import tower_leg_toml
 from mavplan.cli import main
 from mavplan.core.scenario import load_scenario
 from mavplan.mission.build import build_mission
-from mavplan.sweep.until_safe import plan_until_safe, validation_weathers
+from mavplan.sweep.until_safe import _margins_text, plan_until_safe, validation_weathers
 
-pytestmark = [pytest.mark.slow, pytest.mark.sim]
 FLOOR = 3.0
 _LEG = tower_leg_toml("side-mast", (3.0, 23.0), horizon_s=24.0, dt_s=0.3).split("[[obstacles]]")[0]
 # The straight 400 m leg passes 3 m beside a 10 m mast (axis 13 m off): its flights keep about 2.75 m from it
@@ -31,6 +30,8 @@ z_max_m = 60.0
 """
 
 
+@pytest.mark.slow
+@pytest.mark.sim
 def test_validate_grows_a_cylinder_s_margin_and_the_saved_plan_keeps_it(tmp_path, capsys):
     scenario = tmp_path / "side-mast.toml"
     scenario.write_text(SIDE_MAST)
@@ -63,6 +64,8 @@ def test_validate_grows_a_cylinder_s_margin_and_the_saved_plan_keeps_it(tmp_path
     assert "'mast' grown by the margin" in capsys.readouterr().err
 
 
+@pytest.mark.slow
+@pytest.mark.sim
 def test_only_the_polygon_the_flights_come_close_to_grows(tmp_path):
     path = tmp_path / "side-diamond.toml"
     path.write_text(SIDE_DIAMOND)
@@ -75,3 +78,10 @@ def test_only_the_polygon_the_flights_come_close_to_grows(tmp_path):
     diamond, shed = res.scenario.solids
     assert diamond.margin_m == last.margins_m[0] > 2.0 and shed.margin_m is None and last.margins_m[1] == 2.0
     assert diamond.margin_m == pytest.approx(round(diamond.margin_m, 1))  # grown in whole 0.1 m steps
+
+
+def test_the_margins_line_of_a_city_names_only_the_grown_obstacles():
+    assert _margins_text(["tower", "mast"], (2.0, 3.1)) == "tower 2.00 m, mast 3.10 m"
+    names = [f"solids[{i}]" for i in range(200)]
+    assert _margins_text(names, (2.0,) * 200) == "all 200 2.00 m"
+    assert _margins_text(names, (2.0,) * 17 + (4.5,) + (2.0,) * 182) == "solids[17] 4.50 m, and 199 others 2.00 m"
