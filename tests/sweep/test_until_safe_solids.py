@@ -17,10 +17,10 @@ FLOOR = 3.0
 _LEG = tower_leg_toml("side-mast", (3.0, 23.0), horizon_s=24.0, dt_s=0.3).split("[[obstacles]]")[0]
 # The straight 400 m leg passes 3 m beside a 10 m mast (axis 13 m off): its flights keep about 2.75 m from it
 SIDE_MAST = _LEG + '[[obstacles]]\nname = "mast"\ncenter_m = [13.0, 200.0]\nradius_m = 10.0\nz_max_m = 60.0\n'
-# ... or 3 m beside a corner of a square turned 45°, with a shed 60 m away that no flight comes near
-SIDE_DIAMOND = _LEG + """[[obstacles]]
-name = "diamond"
-polygon_m = [[3.0, 200.0], [13.0, 190.0], [23.0, 200.0], [13.0, 210.0]]
+# ... or 3 m beside the 30 m face of a wedge, with a shed 60 m away that no flight comes near
+SIDE_WEDGE = _LEG + """[[obstacles]]
+name = "wedge"
+polygon_m = [[3.0, 185.0], [25.0, 200.0], [3.0, 215.0]]
 z_max_m = 60.0
 [[obstacles]]
 name = "shed"
@@ -67,17 +67,17 @@ def test_validate_grows_a_cylinder_s_margin_and_the_saved_plan_keeps_it(tmp_path
 @pytest.mark.slow
 @pytest.mark.sim
 def test_only_the_polygon_the_flights_come_close_to_grows(tmp_path):
-    path = tmp_path / "side-diamond.toml"
-    path.write_text(SIDE_DIAMOND)
+    path = tmp_path / "side-wedge.toml"
+    path.write_text(SIDE_WEDGE)
     scenario = load_scenario(path)
     res = plan_until_safe(scenario, lambda s, t: build_mission(s, t), wind_m_s=4.0, turbulence="light", seeds=4,
                           floor_m=FLOOR, scheduler="serial", time_limit_s=20.0, quiet=True)
     first, last = res.rounds[0], res.rounds[-1]
     assert not first.passed and first.min_clearance_m[0] < FLOOR and first.margins_m == (2.0, 2.0)
     assert last.passed and min(last.min_clearance_m) >= FLOOR and len(res.rounds) >= 2
-    diamond, shed = res.scenario.solids
-    assert diamond.margin_m == last.margins_m[0] > 2.0 and shed.margin_m is None and last.margins_m[1] == 2.0
-    assert diamond.margin_m == pytest.approx(round(diamond.margin_m, 1))  # grown in whole 0.1 m steps
+    wedge, shed = res.scenario.solids
+    assert wedge.margin_m == last.margins_m[0] > 2.0 and shed.margin_m is None and last.margins_m[1] == 2.0
+    assert wedge.margin_m == round(wedge.margin_m, 1)  # grown in whole 0.1 m steps
 
 
 def test_the_margins_line_of_a_city_names_only_the_grown_obstacles():
