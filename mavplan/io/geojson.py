@@ -71,7 +71,7 @@ def write_geojson(mission: mi.Mission, scenario: Any = None, traj: Any = None) -
                                         "shape": "cylinder" if isinstance(solid, Cylinder) else "polygon",
                                         "bottom_m": z0, "top_m": z1, "height_m": z1 - max(z0, 0.0),
                                         "top_amsl_m": origin.alt_amsl_m + z1,
-                                        "safety_margin_m": scenario.planner.safety_margin_m},
+                                        "safety_margin_m": scenario.solid_margin_of(i)},
                          "geometry": {"type": "Polygon", "coordinates": [
                              [c[:2] for c in coords([[x, y, 0.0] for x, y in ring])] for ring in rings]}})
     return json.dumps({"type": "FeatureCollection", "features": features}, indent=1, allow_nan=False) + "\n"

@@ -63,8 +63,8 @@ def _outlines(scenario: Scenario) -> list[_Outline]:
     out = [_Outline(box.name or f"obstacles[{b}]", _rect(box.min_m, box.max_m), (box.min_m[2], box.max_m[2]),
                     _rect(grown.min_m, grown.max_m), (grown.min_m[2], grown.max_m[2]))
            for b, (box, grown) in enumerate(zip(scenario.obstacles, scenario.inflated_obstacles))]
-    m = scenario.planner.safety_margin_m
     for s, solid in enumerate(scenario.solids):
+        m = scenario.solid_margin_of(s)
         foot = unary_union([Polygon(p.xy_m) for p in solid.pieces])
         grown = foot.buffer(m, join_style=2)  # faces moved out by m, corners mitred (as Prism.inflated)
         out.append(_Outline(solid.name or f"obstacles[{len(scenario.obstacles) + s}]",
@@ -215,8 +215,7 @@ def _legend_handles(scenario: Scenario, traj: Trajectory, n_wps: int, n_loiters:
     from matplotlib.patches import Patch
 
     handles: list[Any] = []
-    margins = sorted({scenario.margin_of(b) for b in range(len(scenario.obstacles))} |
-                     ({scenario.planner.safety_margin_m} if scenario.solids else set()))
+    margins = sorted({scenario.margin_of(b) for b in range(len(scenario.obstacles) + len(scenario.solids))})
     if margins:
         grown = f"{margins[0]:g} m" if len(margins) == 1 else f"{margins[0]:g}–{margins[-1]:g} m"
         handles += [Patch(label="obstacle (real)", **_REAL),
