@@ -5,7 +5,8 @@ along-track limit binds through a long turn.  ``polish`` takes instead a plan wi
 solves the x/y LP again with every step's heading kept within a half-width θ of the heading it had (a corridor),
 the accelerations within the along-track rows of that corridor (``mavplan.plan.envelope.along_rows``: never beyond
 either limit; they give away |n·a|·sin θ), the minimum speed as u_j·v ≥ r for the sector centre u_j nearest
-that heading (so v stays outside the model's sector polygon), the inner polygons, the arrival step and the box
+that heading (so v stays outside the model's sector polygon), with a speed-dependent sink limit that sector's
+sink row (z is kept, so it asks u_j·v for speed enough for the planned sink), the inner polygons, the arrival step and the box
 faces the plan was beyond; z keeps its profile.  A homotopy moves the along-track limits from the plan's own to
 the vehicle's, then the corridor narrows (8° to 1°) while the cost falls.  The result keeps the limit exactly
 (d|v_xy|/dt at both ends of every step), but it is not a proof.
@@ -99,7 +100,8 @@ class _CorridorLP:
     dynamics loaded once, the polygon rows as cuts (added when a solution breaks one, and kept), the corridor's
     rows replaced at each ``solve``, which HiGHS starts from the basis of the last one."""
 
-    def __init__(self, scenario: Scenario, lim: env.Limits, base: StepBounds, lo: np.ndarray, hi: np.ndarray) -> None:
+    def __init__(self, scenario: Scenario, lim: env.Limits, base: StepBounds, lo: np.ndarray, hi: np.ndarray,
+                 vel_z_m_s: np.ndarray) -> None:
         n = self.n = scenario.planner.n_steps
         lay = self.lay = AxesLayout(n, (0, 1))
         col_lo, col_hi = np.zeros(lay.n_cols), np.zeros(lay.n_cols)
@@ -122,6 +124,7 @@ class _CorridorLP:
         self.n_base = h.getNumRow()
         self.r = lim.sector_radius_m_s
         self.lim = lim
+        self.vel_z = vel_z_m_s  # (N+1,) the kept z profile's vertical speeds (the sink rows bound u_j·v by them)
         self.polygons: set[tuple[str, int, int]] = set()  # polygon rows loaded (as cuts: those a solution broke)
 
     def _add(self, rows: Rows) -> None:
@@ -144,6 +147,9 @@ class _CorridorLP:
             tc = step * round(th / step)  # the nearest sector centre (``env.sector_of``)
             cx, cy = lay.vel(k, 0), lay.vel(k, 1)  # u_j·v ≥ r, u_j a sector centre: v outside the sector polygon
             rows.add([cx, cy], [math.cos(tc), math.sin(tc)], self.r, math.inf)
+            if lim.sink_coupled:  # the sink row of that sector with v_z kept: c·u_j·v ≥ c·V_min − s_lo − v_z
+                (_, sx, sy), sink_lo = env.sink_row_parts(lim, tc)
+                rows.add([cx, cy], [sx, sy], sink_lo - float(self.vel_z[k]), math.inf)
             env.cone_rows(lay, rows, k, th, half)
             ws = env.along_directions(th, half).tolist()
             for kk in (k - 1, k):  # as ``env.along_rows(lim, lay, rows, kk, th, half)``
@@ -184,7 +190,7 @@ def polish(scenario: Scenario, acc: np.ndarray, K: int, base: StepBounds, deadli
     lim = env.limits(scenario)
     pos, vel = integrate(scenario, acc)
     lo, hi = _face_bounds(scenario, pos, base, K, segments)
-    lp = _CorridorLP(scenario, lim, base, lo, hi)
+    lp = _CorridorLP(scenario, lim, base, lo, hi, vel[:, 2])
     heading = np.arctan2(vel[:, 1], vel[:, 0])
     ah = float(np.max(np.hypot(acc[:, 0], acc[:, 1]), initial=0.0))
     along = np.concatenate([[0.0], [float(np.dot(vel[k, :2], acc[k, :2]) / max(np.hypot(*vel[k, :2]), 1e-9))

@@ -20,6 +20,18 @@ sector fixed at step k, or the known heading of step 0, implies for step k ± m 
 α_m = π/M + m·δ of the sector's centre, so u_j·v ≥ V_min·cos α_m — valid rows for every plan of the model that
 make a sector bind its neighbours (``sector_rows``; written while cos α_m ≥ 0.5).
 
+- **Speed-dependent sink** (``sink_rate_at_airspeed_min_m_s``: an aircraft at idle throttle sinks no faster
+  than its glide at the speed it flies): the vehicle's limit s(V) = s_lo + c·(V − V_min) rises linearly with
+  V = |v_xy| from s_lo at V_min to the top ``sink_rate_max_m_s`` at V_max.  The model keeps, for step k in sector
+  j, −v_z,k ≤ s_lo + c·(u_j·v_k − V_min) (``sink_row``): u_j·v ≤ |v| and c ≥ 0, so it never allows more than
+  s(|v_k|).  Error: in sector j's cone u_j·v ≥ |v|·cos(π/M), so it gives away at most c·|v|·(1 − cos(π/M)) =
+  0.0086·c·|v| of the limit (0.04 m/s at c = 0.2, 22 m/s).  A step whose sector is not fixed keeps the plain
+  bound v_z ≥ −sink_rate_max (a relaxation); the search branches on the sector of a step beyond its sector's
+  sink row as on a slow one, and solves a node that holds sink rows as one x/y/z LP; the MILP has the row per
+  sector binary (big-M), the corridor the row of the nearest sector centre.  Between two steps v_z is linear in
+  time and |v_xy| stays above the chord of the two speeds times cos(δ/2), so the limit is passed there by at most
+  c·V·(1 − cos(δ/2)) (< 0.001 m/s at dt 0.15 s; not checked).  Without a minimum speed (no sectors) the model
+  keeps s_lo at every speed.
 - **Along-track acceleration** d|v_xy|/dt within [−D, A] (``decel_max_m_s2``, ``accel_max_m_s2``; they need a
   minimum speed).  Over step k the velocity v_k + t·a_k turns towards a_k, so its along-track acceleration
   v·a_k/|v| is monotonic in t: its extremes are at the two ends, headed as v_k and v_{k+1}.  The model keeps it
@@ -70,6 +82,13 @@ class Limits:
     along_decel_max_m_s2: float | None = None  # D, the largest slow-down along the track
     speed_floor_m_s: np.ndarray | None = None  # (N+1,) |v_xy,k| ≥ this in every plan (``speed_profile``)
     reach_rad: np.ndarray | None = None  # (N+1,) step k heads within reach[k] of step 0 (Σ of the δ_m)
+    sink_at_speed_min_m_s: float | None = None  # s_lo: the sink limit at V_min of the speed-dependent line ...
+    sink_per_speed: float = 0.0  # ... and its slope c (m/s of sink per m/s of speed): rows of the sectors
+
+    @property
+    def sink_coupled(self) -> bool:
+        """True when the sink limit rises with the speed (a row −v_z ≤ s_lo + c·(u_j·v − V_min) per sector)."""
+        return self.sink_at_speed_min_m_s is not None and self.sink_per_speed > 0.0
 
     def floor(self, k: int) -> float:
         """The least horizontal speed of step k in every plan: V_min, or the along-track profile above it."""
@@ -132,7 +151,14 @@ def limits(scenario: Scenario) -> Limits:
         floor, reach = speed_profile(scenario, down, a_xy, vmin)
     if isinstance(veh, SpeedProfileVehicle):
         up = down = None  # the relaxation: the along-track limit kept only as the profile it implies
-    return Limits(vlo, vhi, acc, vh, ah, vmin, radius, delta, up, down, floor, reach)
+    sink_lo, slope = None, 0.0
+    low, top = veh.sink_rate_at_airspeed_min_m_s, veh.sink_rate_max_m_s
+    if low is not None and top is not None and low < top:
+        if vmin is None:  # no heading sectors to bound |v_xy| from below: the line's least value everywhere
+            vlo[2] = max(vlo[2], -low)
+        else:
+            sink_lo, slope = low, (top - low) / (veh.airspeed_max_m_s - vmin)  # type: ignore[operator]
+    return Limits(vlo, vhi, acc, vh, ah, vmin, radius, delta, up, down, floor, reach, sink_lo, slope)
 
 
 def speed_profile(scenario: Scenario, decel: float, a_xy: float, vmin: float) -> tuple[np.ndarray, np.ndarray]:
@@ -274,15 +300,30 @@ def cone_rows(layout, rows: Rows, k: int, theta: float, half_rad: float) -> None
 
 
 def sector_rows(lim: Limits, layout, rows: Rows, k: int, j: int, n_steps: int,  # noqa: ANN001
-                neighbours: bool = True) -> None:
-    """The rows of "step k in sector j": u_j·v_k ≥ r in the sector's cone, its along-track rows, and (when
-    ``neighbours``) what it implies for its neighbours."""
+                neighbours: bool = True, sink: bool = False) -> None:
+    """The rows of "step k in sector j": u_j·v_k ≥ r in the sector's cone, its along-track rows, (when ``sink``,
+    for a layout with z) its sink row, and (when ``neighbours``) what it implies for its neighbours."""
     theta = 2.0 * math.pi * j / SECTORS
     heading_rows(lim, layout, rows, k, theta, math.pi / SECTORS, n_steps, lim.radius(k), neighbours)
     if lim.along:
         for kk in (k - 1, k):  # the acceleration arriving at step k and the one leaving it
             if 0 <= kk < n_steps:
                 along_rows(lim, layout, rows, kk, theta, math.pi / SECTORS)
+    if sink and lim.sink_coupled:
+        sink_row(lim, layout, rows, k, theta)
+
+
+def sink_row_parts(lim: Limits, theta: float) -> tuple[tuple[float, float, float], float]:
+    """((coef v_z, coef v_x, coef v_y), lower bound) of the sink row of a sector centred on ``theta``:
+    −v_z ≤ s_lo + c·(u·v_xy − V_min), written v_z + c·u·v_xy ≥ c·V_min − s_lo."""
+    c = lim.sink_per_speed
+    return (1.0, c * math.cos(theta), c * math.sin(theta)), c * lim.speed_min_xy_m_s - lim.sink_at_speed_min_m_s
+
+
+def sink_row(lim: Limits, layout, rows: Rows, k: int, theta: float) -> None:  # noqa: ANN001
+    """Step k sinks no faster than the sink line at u·v_k, u the unit vector at ``theta`` (``sink_row_parts``)."""
+    (cz, cx, cy), lo = sink_row_parts(lim, theta)
+    rows.add([layout.vel(k, 2), layout.vel(k, 0), layout.vel(k, 1)], [cz, cx, cy], lo, math.inf)
 
 
 def start_rows(lim: Limits, layout, rows: Rows, v0_xy: np.ndarray, n_steps: int) -> None:  # noqa: ANN001
@@ -318,13 +359,16 @@ def along_rows(lim: Limits, layout, rows: Rows, k: int, theta: float, half_rad: 
                  [float(wx), -float(wx), float(wy), -float(wy)], lo, hi)
 
 
-def sector_shortfall(lim: Limits, vel_xy: np.ndarray, acc_xy: np.ndarray) -> np.ndarray:
+def sector_shortfall(lim: Limits, vel_xy: np.ndarray, acc_xy: np.ndarray,
+                     vel_z: np.ndarray | None = None) -> np.ndarray:
     """How far (N+1,) each step of velocities (N+1, 2) and accelerations (N, 2) is from the sector model
     (> 0: no sector holds it): for step k ≥ 1 the least, over the sectors whose cone holds v_k, of the shortfall
-    of u_j·v_k below r and (with an along-track limit) of a_{k−1} and a_k in the sector's along rows; step 0:
-    a_0 along its known heading."""
+    of u_j·v_k below r, (with an along-track limit) of a_{k−1} and a_k in the sector's along rows and (with
+    ``vel_z`` (N+1,) and a speed-dependent sink limit) of v_z,k above the sector's sink row; step 0: a_0 along
+    its known heading."""
     out = speed_shortfall(lim, vel_xy)
-    if not lim.along:
+    sink = vel_z is not None and lim.sink_coupled
+    if not lim.along and not sink:
         return out
     lo, hi = along_range(lim)
     n = acc_xy.shape[0]
@@ -336,17 +380,22 @@ def sector_shortfall(lim: Limits, vel_xy: np.ndarray, acc_xy: np.ndarray) -> np.
     worst = np.full(n + 1, math.inf)
     for j in range(SECTORS):
         inside = np.abs((heading - j * step + math.pi) % (2.0 * math.pi) - math.pi) <= half + 1e-6  # closed cone
-        wa = acc_xy @ along_directions(j * step, half).T  # (N, 4)
-        over_a = np.max(np.maximum(wa - hi, lo - wa), axis=1)  # (N,)
-        over = radius - vel_xy @ u[j]
-        over[1:] = np.maximum(over[1:], over_a)  # a_{k-1} arrives at step k
-        over[:-1] = np.maximum(over[:-1], np.concatenate([[-math.inf], over_a[1:]]))  # a_k leaves it (k ≥ 1)
+        uv = vel_xy @ u[j]
+        over = radius - uv
+        if lim.along:
+            wa = acc_xy @ along_directions(j * step, half).T  # (N, 4)
+            over_a = np.max(np.maximum(wa - hi, lo - wa), axis=1)  # (N,)
+            over[1:] = np.maximum(over[1:], over_a)  # a_{k-1} arrives at step k
+            over[:-1] = np.maximum(over[:-1], np.concatenate([[-math.inf], over_a[1:]]))  # a_k leaves it (k ≥ 1)
+        if sink:
+            (_, cx, cy), row_lo = sink_row_parts(lim, j * step)
+            over = np.maximum(over, row_lo - vel_z - vel_xy @ np.array([cx, cy]))  # type: ignore[operator]
         worst = np.where(inside, np.minimum(worst, over), worst)
-    if n:
+    if lim.along and n:
         wa0 = along_directions(float(heading[0]), 0.0) @ acc_xy[0]
         worst[0] = float(np.max(np.maximum(wa0 - hi, lo - wa0)))
     else:
-        worst[0] = 0.0
+        worst[0] = 0.0  # the given start, checked against the envelope itself
     return np.maximum(worst, out)
 
 

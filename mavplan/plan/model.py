@@ -205,6 +205,16 @@ def _along_big_m(layout: Layout, rows: Rows, k: int, col: int, dirs: np.ndarray,
             rows.add(cols + [col], vals + [-big], lo - big, np.inf)
 
 
+def _sink_sector_rows(lim: env.Limits, layout: Layout, rows: Rows, sectors: list[tuple[int, int, int]], vb: float,
+                      vz_lo: float) -> None:
+    """The speed-dependent sink limit in the MILP: for σ_kj = 1, −v_z,k ≤ s_lo + c·(u_j·v_k − V_min)
+    (``env.sink_row_parts``), relaxed by M' = c·V_min − s_lo − min v_z + c·|v_xy|max otherwise."""
+    for k, j, col in sectors:
+        (cz, cx, cy), lo = env.sink_row_parts(lim, 2.0 * math.pi * j / env.SECTORS)
+        big = max(lo - vz_lo + lim.sink_per_speed * vb, 0.0)
+        rows.add([layout.vel(k, 2), layout.vel(k, 0), layout.vel(k, 1), col], [cz, cx, cy, -big], lo - big, np.inf)
+
+
 def build(scenario: Scenario, formulation: str = "mavplan", *, bounds: StepBounds | None = None,
           arrival_steps: tuple[int, ...] | None = None,
           intersample: frozenset[tuple[int, int]] = frozenset(),
@@ -215,7 +225,8 @@ def build(scenario: Scenario, formulation: str = "mavplan", *, bounds: StepBound
     candidate arrival steps (default 1..N); a single one fixes the arrival without a binary.  ``intersample``
     holds (k, box) pairs whose segment k→k+1 must stay beyond one face of box b at both ends
     (``segment_face``); ``arc_cuts`` (k, t, ±1) keep the arc of step k above the floor (+1) / below the ceiling
-    (−1) at time t into the step.  With an envelope, its polygons and (minimum speed) sector binaries are rows too.
+    (−1) at time t into the step.  With an envelope, its polygons and (minimum speed) sector binaries are rows too,
+    and a speed-dependent sink limit one big-M row per sector binary.
     Raises ``ValueError`` when the bounds leave no arrival step.
     """
     if formulation not in FORMULATIONS:
@@ -328,6 +339,8 @@ def build(scenario: Scenario, formulation: str = "mavplan", *, bounds: StepBound
         for k, j, col in sectors:
             rows.add([layout.vel(k, 0), layout.vel(k, 1), col], [u[j, 0], u[j, 1], -(r + vb)], -vb, np.inf)
             per_step.setdefault(k, []).append(col)
+        if lim.sink_coupled:
+            _sink_sector_rows(lim, layout, rows, sectors, vb, float(np.min(sb.vel_lo_m_s[1:, 2])))
         for k, cols in per_step.items():
             rows.add(cols, [1.0] * len(cols), 1.0, np.inf)
         if lim.along:

@@ -11,7 +11,7 @@ re-solved warm as the search changes the per-step position bounds (the goal at t
 and the heading sectors of the node.  Its rows: the dynamics (``mavplan.plan.model.dynamics_rows``), the z arc
 cuts, and for x/y the envelope: the known heading of step 0, the inner polygons (added as cuts when a
 solution breaks one: they are rows of the model, so adding them late changes nothing but the work), and the
-node's sector rows.
+node's sector rows; over x, y and z also each sector's sink row (a speed-dependent sink limit couples z to x/y).
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ class NodeLP:
         self.neighbours = neighbours  # False: a sector's rows without those it implies for the other steps
         self.lay = AxesLayout(n, self.axes)
         self.lim = env.limits(scenario)
-        self.xy = self.axes == (0, 1) and self.lim.coupled
+        self.xy = self.axes[:2] == (0, 1) and self.lim.coupled  # x/y (and z: the sink rows of the sectors)
         h = new_highs()
         h.setOptionValue("threads", 1)
         h.setOptionValue("presolve", "off")  # small LPs re-solved from a warm basis: presolve only costs time
@@ -105,7 +105,7 @@ class NodeLP:
         rows = Rows()
         for k, j in sectors[keep:]:
             before = len(rows)
-            env.sector_rows(self.lim, self.lay, rows, k, j, self.n, self.neighbours)
+            env.sector_rows(self.lim, self.lay, rows, k, j, self.n, self.neighbours, sink=2 in self.axes)
             self._sector_n_rows[(k, j)] = len(rows) - before
         self._add(rows)
         self._node_sectors = sectors

@@ -10,7 +10,10 @@ the node has step k beyond one of b's faces: one child per face, with that face 
 children cover the node, so nothing is lost).  A child differs from its parent on one axis only, so it costs
 one small LP.  With a minimum speed, a relaxation whose step k is too slow branches on the heading sector of
 step k (``mavplan.plan.envelope``): one child per sector that step k can still be in, which again covers the
-node.  Best-first order by lower bound; the search stops when the best open bound reaches the incumbent
+node.  A speed-dependent sink limit couples z to x/y through each sector's sink row: a node is solved as the x/y
+LP and the z LP apart (the plain sink bound: a relaxation) until its solution breaks the sink row of a step,
+then that step is branched on (or, its sector fixed already, the node is solved again as one x/y/z LP holding the
+sink rows of its sectors; its children stay so).  Best-first order by lower bound; the search stops when the best open bound reaches the incumbent
 within the relative gap, which proves the incumbent optimal for the paper's problem (eqs. 6, 11, 14, 15 with
 Σβ = 1), arrival at any step 1..N.
 
@@ -64,6 +67,7 @@ class _Node:
     costs: list = field(compare=False)
     xs: list = field(compare=False)
     xy: tuple | None = field(compare=False, default=None)  # the coupled x/y LP's (cost, x), when needed
+    zc: bool = field(compare=False, default=False)  # True: ``xy`` is the x/y/z LP's, with the sectors' sink rows
 
 
 @dataclass
@@ -103,10 +107,12 @@ def _root_bound(p0: np.ndarray, v0: np.ndarray, goal: np.ndarray, K: int, dt: fl
 
 def _violation(scenario: Scenario, boxes_lohi: list[tuple[np.ndarray, np.ndarray]], pos: np.ndarray,
                segments: frozenset[tuple[int, int]], lim: env.Limits,
-               vel: np.ndarray, acc: np.ndarray, sectors: tuple = ()) -> tuple[str, int, int] | None:
+               vel: np.ndarray, acc: np.ndarray, sectors: tuple = (), zc: bool = False) -> tuple[str, int, int] | None:
     """The worst offence of positions and velocities (N+1, 3), accelerations (N, 3): ("step", k, b) inside an
-    inflated box, ("seg", k, b) a segment not beyond one common face, ("speed", k, −1) in no heading sector of
-    the model (too slow, or beyond the along-track limit of the sector it heads in)."""
+    inflated box, ("seg", k, b) a segment not beyond one common face, ("speed", k, ±1) in no heading sector of
+    the model (too slow, beyond the along-track limit or the sink row of the sector it heads in; +1: the sink
+    row only), ("sink", k, −1) beyond the sink row of the sector ``sectors`` fixes for step k in a node whose LP
+    does not hold the sink rows (``zc`` False)."""
     if boxes_lohi:  # the box whose deepest step is deepest (the first such box, its first such step)
         lo_b = np.array([lo for lo, _ in boxes_lohi])[:, None, :]  # (B, 1, 3)
         hi_b = np.array([hi for _, hi in boxes_lohi])[:, None, :]
@@ -131,12 +137,19 @@ def _violation(scenario: Scenario, boxes_lohi: list[tuple[np.ndarray, np.ndarray
         if not ok:
             return ("seg", k, b)
     if lim.speed_min_xy_m_s is not None:
-        short = env.sector_shortfall(lim, vel[:, :2], acc[:, :2])
+        short = env.sector_shortfall(lim, vel[:, :2], acc[:, :2], vel[:, 2])
         slow = np.nonzero(short > 1e-6)[0]
+        if slow.size and lim.sink_coupled:
+            fixed = dict(sectors)
+            held = [int(k) for k in slow if int(k) in fixed]
+            if held and not zc:  # a fixed sector's sink row, not yet in the node's LP: one child that holds it
+                return ("sink", max(held, key=lambda k: short[k]), -1)
+            slow = np.array([k for k in slow if int(k) not in fixed], int)  # (zc: held within the LP's tolerance)
         if slow.size:  # the slow step with the fewest sectors left (the cheapest branching), then the slowest
             counts = env.sector_counts(lim, vel[0, :2], sectors, slow)
             k = int(slow[np.lexsort((-short[slow], counts))[0]])
-            return ("speed", k, -1)
+            only_sink = lim.sink_coupled and env.sector_shortfall(lim, vel[:, :2], acc[:, :2])[k] <= 1e-6
+            return ("speed", k, 1 if only_sink else -1)
     return None
 
 
@@ -153,6 +166,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
     lim = env.limits(scenario)
     lps = [AxisLP(scenario, i, base, arc_cuts) for i in range(3)]
     xy_lp = NodeLP(scenario, (0, 1), base, arc_cuts) if lim.coupled else None
+    xyz_lp = NodeLP(scenario, (0, 1, 2), base, arc_cuts) if lim.sink_coupled else None
     round_lp = NodeLP(scenario, (0, 1), base, arc_cuts, neighbours=False) if lim.along else None
     boxes = scenario.inflated_obstacles
     boxes_lohi = [(np.asarray(bx.min_m, float), np.asarray(bx.max_m, float)) for bx in boxes]
@@ -166,10 +180,13 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
     counter = 0
     unknown = False
 
-    def unpack(xs: list, xy: tuple | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(pos (N+1, 3), vel (N+1, 3), acc (N, 3)) of a node's solutions."""
-        parts = [xy_lp.lay.unpack(xy[1], i) if xy is not None and i < 2 else lps[i].lay.unpack(xs[i], i)
-                 for i in range(3)]
+    def unpack(xs: list, xy: tuple | None, zc: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(pos (N+1, 3), vel (N+1, 3), acc (N, 3)) of a node's solutions (``zc``: all three in ``xy``)."""
+        if zc:
+            parts = [xyz_lp.lay.unpack(xy[1], i) for i in range(3)]
+        else:
+            parts = [xy_lp.lay.unpack(xy[1], i) if xy is not None and i < 2 else lps[i].lay.unpack(xs[i], i)
+                     for i in range(3)]
         return tuple(np.stack([p[j] for p in parts], axis=1) for j in range(3))  # type: ignore[return-value]
 
     def coupling_holds(xs: list) -> bool:
@@ -181,18 +198,19 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
                 or float(np.max(env.sector_shortfall(lim, vel[:, :2], acc[:, :2]))) <= 1e-6)
 
     def evaluate(K: int, lo: np.ndarray, hi: np.ndarray, sectors: tuple, parent: _Node | None,
-                 redo: tuple[int, ...], new_sector: bool = False) -> _Node | None:
+                 redo: tuple[int, ...], new_sector: bool = False, zc: bool = False) -> _Node | None:
         """Solve the LPs of the axes ``redo`` (and the x/y LP when it is needed) of a node; None when pruned.
 
         With a horizontal envelope the x and y LPs are solved apart first (a relaxation of the coupled LP); if
         their optima keep the envelope they are the coupled optimum, else (or with sectors) the x/y LP is solved.
+        ``zc``: the node's LP is the x/y/z LP with the sink rows of its sectors (it replaces all three).
         """
         nonlocal counter, unknown
         if parent is None:
             costs, xs, xy = [0.0] * 3, [None] * 3, None
         else:
             costs, xs, xy = list(parent.costs), list(parent.xs), parent.xy
-        sep = [i for i in redo if not (sectors and i < 2)]  # with sectors only the x/y LP knows the node
+        sep = [i for i in redo if not (sectors and i < 2) and not zc]  # with sectors only the x/y LP knows the node
         cut = ub - rel_gap * max(abs(ub), 1e-9)  # a node whose bound reaches this is pruned
         for i in sep:
             r = lps[i].relax(lo[:, i], hi[:, i], cutoff=cut - sum(costs[j] for j in range(3) if j != i))
@@ -202,7 +220,15 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
             if xs[i] is None:
                 unknown = True
                 return None
-        if xy_lp is not None and (new_sector or any(i < 2 for i in redo)):
+        if zc:
+            r = xyz_lp.relax(lo, hi, sectors)
+            if r is None:
+                return None
+            if r[1] is None:
+                unknown = True
+                return None
+            xy = r
+        elif xy_lp is not None and (new_sector or any(i < 2 for i in redo)):
             if not sectors and costs[0] + costs[1] + costs[2] >= ub - rel_gap * max(abs(ub), 1e-9):
                 return None  # the separate optima bound the coupled one already
             if not sectors and coupling_holds(xs):
@@ -215,11 +241,11 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
                     unknown = True
                     return None
                 xy = r
-        lb = float(costs[2] + (xy[0] if xy is not None else costs[0] + costs[1]))
+        lb = float(xy[0] if zc else costs[2] + (xy[0] if xy is not None else costs[0] + costs[1]))
         if lb >= ub - rel_gap * max(abs(ub), 1e-9):
             return None
         counter += 1
-        return _Node(lb, -counter, K, lo, hi, sectors, costs, xs, xy)  # ties: newest (deepest) first
+        return _Node(lb, -counter, K, lo, hi, sectors, costs, xs, xy, zc)  # ties: newest (deepest) first
 
     # One root per arrival step, evaluated lazily: first with the closed-form bound of ``_root_bound``, and
     # with its LPs only when the search reaches it, so steps whose bound exceeds the incumbent cost nothing.
@@ -249,12 +275,13 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
             if progress is not None:
                 progress.say(f"new incumbent {ub:.4f} (arrival step {best_K})", force=True)
 
-    def round_sectors(node: _Node, vel: np.ndarray, acc: np.ndarray) -> None:
+    def round_sectors(node: _Node, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray) -> None:
         """Primal heuristic (it only offers plans, it prunes nothing): the x/y LP of the node, solved again and
         again with the first ``ROUND_BATCH`` steps outside the model kept in the sector they head in; a solution
         that keeps every box and segment is a plan of the model."""
         fixed = dict(node.sectors)
         v, a = vel, acc
+        z_part, z_cost = (pos[:, 2], vel[:, 2], acc[:, 2]), float(np.sum(np.abs(acc[:, 2])))  # z is kept
         for _ in range(n):
             short = env.sector_shortfall(lim, v[:, :2], a[:, :2])
             bad = [int(k) for k in np.nonzero(short > 1e-6)[0] if k >= 1 and k not in fixed]
@@ -263,9 +290,9 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
             for k in bad[:ROUND_BATCH]:
                 fixed[k] = env.sector_of(v[k, :2])
             r = round_lp.relax(node.lo[:, :2], node.hi[:, :2], tuple(sorted(fixed.items())))
-            if r is None or r[1] is None or r[0] + node.costs[2] >= ub:
+            if r is None or r[1] is None or r[0] + z_cost >= ub:
                 return
-            parts = [round_lp.lay.unpack(r[1], i) for i in (0, 1)] + [lps[2].lay.unpack(node.xs[2], 2)]
+            parts = [round_lp.lay.unpack(r[1], i) for i in (0, 1)] + [z_part]
             pos, v, a = (np.stack([p[j] for p in parts], axis=1) for j in range(3))
             bad_now = _violation(scenario, boxes_lohi, pos, segments, lim, v, a)
             if bad_now is None:
@@ -276,8 +303,8 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
 
     def expand(node: _Node) -> list[_Node] | None:
         """The children of ``node``, or None when its relaxation is a plan (then the incumbent is updated)."""
-        pos, vel, acc = unpack(node.xs, node.xy)
-        bad = _violation(scenario, boxes_lohi, pos, segments, lim, vel, acc, node.sectors)
+        pos, vel, acc = unpack(node.xs, node.xy, node.zc)
+        bad = _violation(scenario, boxes_lohi, pos, segments, lim, vel, acc, node.sectors, node.zc)
         if bad is None:
             offer(acc, node.K)
             return None
@@ -285,11 +312,16 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         children = []
         if kind == "speed" and round_lp is not None and round_s[0] <= ROUND_SHARE * (time.monotonic() - t0):
             t_round = time.monotonic()
-            round_sectors(node, vel, acc)
+            round_sectors(node, pos, vel, acc)
             round_s[0] += time.monotonic() - t_round
+        if kind == "sink":  # the node again, its LP the x/y/z LP with the sink rows of its sectors
+            child = evaluate(node.K, node.lo, node.hi, node.sectors, node, (), new_sector=True, zc=True)
+            return [] if child is None else [child]
         if kind == "speed":
+            zc = node.zc or b > 0  # a step beyond its sink row only: its children hold the sink rows at once
             for j in env.sector_candidates(lim, v0[:2], node.sectors, k):
-                child = evaluate(node.K, node.lo, node.hi, node.sectors + ((k, j),), node, (), new_sector=True)
+                child = evaluate(node.K, node.lo, node.hi, node.sectors + ((k, j),), node, (), new_sector=True,
+                                 zc=zc)
                 if child is not None:
                     children.append(child)
             return children
@@ -308,7 +340,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
                         hi[k, i] = min(hi[k, i], box.min_m[i])
                     if lo[k, i] > hi[k, i] + 1e-9:
                         continue
-                    child = evaluate(node.K, lo, hi, node.sectors, node, (i,))
+                    child = evaluate(node.K, lo, hi, node.sectors, node, (i,), zc=node.zc)
                     if child is not None:
                         children.append(child)
                 lo_in[k, i] = max(lo_in[k, i], box.min_m[i])
@@ -325,7 +357,7 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
                     hi[kk, i] = min(hi[kk, i], face)
             if any(lo[kk, i] > hi[kk, i] + 1e-9 for kk in ks):
                 continue
-            child = evaluate(node.K, lo, hi, node.sectors, node, (i,))
+            child = evaluate(node.K, lo, hi, node.sectors, node, (i,), zc=node.zc)
             if child is not None:
                 children.append(child)
         return children
