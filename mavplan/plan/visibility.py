@@ -18,16 +18,24 @@ needed: a shortest path bends only on obstacle edges, so it never climbs above t
 goal and the grown roofs, and no node lies above them.  An edge joins two nodes when the straight segment
 misses the **open interior** of every grown piece (touching a face or sliding along an edge is allowed): per
 piece, the segment is clipped to the piece's half-spaces (Cyrus–Beck on its faces ``n · p < c - SHRINK_M``,
-the roof and floor clip it to (z_min, z_max), the sides test the 2-D part), after a broad phase in 2-D
-(``shapely.STRtree`` of the grown footprints, predicate ``intersects``).
+the roof and floor clip it to (z_min, z_max), the sides test the 2-D part), after a broad phase: the
+segments' 2-D bounding boxes against the footprints' in a ``shapely.STRtree``, then the height ranges and a
+circle around each footprint (numpy).  (STRtree's ``intersects`` predicate on the segments cost 3× more.)
 
 **The search.**  A* from the start with the Euclidean heuristic and *lazy* edge checks: when a node u is
 popped, only the nodes v that would improve (``g(u) + |uv| < g(v)``) and could still lie on a path of length
 ≤ U (``g(u) + |uv| + |v goal| ≤ U``) are checked, in one vectorised batch.  U grows: 1.002, 1.004, 1.008, … × the
 straight distance (×2 in the slack each time); the nodes that can be on a path ≤ U (``|s v| + |v g| ≤ U``, an
 ellipsoid) are the graph of that round, so a path found with length ≤ U is the optimum of the whole graph.
-When that ellipsoid holds more than ``max_nodes`` nodes the spacing is doubled (the result's ``spacing_m`` is
-the one used); when even the corners alone exceed it, ``InputError``.
+Two necessary conditions of a shortest path prune the tries (``_search``, ``_wraps``): a bend must wrap
+around its edge.  (They hold for the moved true path below in general position; a graph path with a bend that
+does not wrap can be shorter by a little: 2 mm on city-200-5km-s1.)  When that ellipsoid holds more than
+``max_nodes`` nodes the spacing is doubled (the result's ``spacing_m`` is the one used); when even the corners
+alone exceed it, ``InputError``.
+
+**Sliding.**  The graph's path is then improved: each bend point slides along its edge (a corner of a roof
+stays) to the shortest polyline through the same edges (convex in the positions: L-BFGS-B), kept when every
+segment is still clear, so ``length_m`` ≤ ``graph_length_m`` and is still an upper bound.
 
 **The error.**  Every edge of the graph is collision-free, so the graph's optimum L_G is a feasible path and
 L_G ≥ L* (the true shortest length).  The true path bends on convex edges of the union of the pieces, which are
@@ -36,10 +44,12 @@ parts of the pieces' edges.  Move each of its k bend points q_i to the nearest n
 another: the end of its exposed part is no node).  Moving along the edge the path wraps keeps the path clear of
 that piece (a vertical move keeps the 2-D projection; along a roof edge the neighbours lie outside that edge's
 side face), so in general position the moved polyline is in the graph and by the triangle inequality
-L_G ≤ L* + Σ 2 δ_i ≤ L* + k · spacing.  That is ``error_bound_m`` (k taken as the bends of the returned path).
-It is first order; at a bend inside an edge the length is stationary along the edge, so the real error is
-nearer Σ δ² / ℓ (ℓ the adjacent segment lengths): centimetres for 5 m spacing and 50 m segments.  The 1 mm
-growth adds ≤ 2 mm per bend.  Exact (up to the 1 mm) where the path bends only at corners at the start/goal
+L_G ≤ L* + Σ 2 δ_i ≤ L* + k · spacing.  That is ``error_bound_m``, k taken as the bends of the returned
+path (sliding only lowers the length); a bend on an edge partly inside another piece counts double, which the
+reported bound does not.  It is first order: at a bend inside an edge the length is stationary along the
+edge, so the real error is nearer Σ δ² / ℓ (ℓ the adjacent segment lengths; centimetres for 5 m spacing and
+50 m segments), and sliding removes that too when the graph found the true path's edges.  The 1 mm growth
+adds ≤ 2 mm per bend.  Exact (up to the 1 mm) where the path bends only at corners at the start/goal
 heights or at roof corners.  With margin 0, two pieces that touch leave a zero-width crack a segment may slide
 along (each piece's interior is open); with a margin > 0 touching pieces overlap.
 """
@@ -51,6 +61,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+from scipy.optimize import minimize
 
 from mavplan.core.scenario import Scenario
 from mavplan.core.shapes import Prism
@@ -71,11 +82,12 @@ _SLACK0 = 0.002
 
 @dataclass(frozen=True)
 class VisibilityPath:
-    """The shortest path of the visibility graph.
+    """The shortest path of the visibility graph, its bend points then slid along their edges.
 
-    ``length_m``: its length (metres), an upper bound on the true shortest length L*, within ``error_bound_m``
-    of it (see the module docstring); ``points_m`` (K, 3) ENU metres: start, bend points, goal; ``nodes``: graph
-    nodes in the last search round; ``spacing_m``: the node spacing along the edges used; ``bends``: K − 2.
+    ``length_m``: its length (metres), an upper bound on the true shortest length L* (a collision-free path),
+    at most ``error_bound_m`` above it (see the module docstring); ``graph_length_m``: the graph's optimum before
+    sliding (≥ ``length_m``); ``points_m`` (K, 3) ENU metres: start, bend points, goal; ``nodes``: graph nodes in
+    the last search round; ``spacing_m``: the node spacing along the edges used; ``bends``: K − 2.
     """
 
     length_m: float
@@ -83,6 +95,7 @@ class VisibilityPath:
     nodes: int
     spacing_m: float
     error_bound_m: float
+    graph_length_m: float
 
     @property
     def bends(self) -> int:
@@ -133,6 +146,10 @@ class Pieces:
         out[i[ok]] = True
         return out
 
+    def blocked_pairs(self, a_m: np.ndarray, b_m: np.ndarray) -> np.ndarray:
+        """(M,) bool: the segments a_m[i] → b_m[i] (M, 3) that meet a piece's open interior."""
+        return np.array([self.blocked(a, b[None])[0] for a, b in zip(np.atleast_2d(a_m), np.atleast_2d(b_m))], bool)
+
     def blocked(self, a_m: np.ndarray, b_m: np.ndarray) -> np.ndarray:
         """(M,) bool: the segments from ``a_m`` (3,) to each of ``b_m`` (M, 3) that meet a piece's open interior."""
         b = np.atleast_2d(b_m)
@@ -177,29 +194,34 @@ def _cuts(lo: float, hi: float, spacing_m: float) -> np.ndarray:
 
 
 def _ring_nodes(xy: np.ndarray, sides: np.ndarray, cap: np.ndarray, z_m: float, spacing_m: float
-                ) -> tuple[np.ndarray, np.ndarray]:
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The corners of ring ``xy`` (M, 2) at height ``z_m`` and points along its edges every ``spacing_m`` or
-    less: (n, 3) points and (n, 3, 3) their faces (``sides`` (M, 3) the side normals, ``cap`` the roof's or
-    floor's; a corner has its two sides and the cap, an edge point its side and the cap, repeated)."""
-    pts, faces = [], []
+    less: (n, 3) points, (n, 3, 3) their faces (``sides`` (M, 3) the side normals, ``cap`` the roof's or
+    floor's; a corner has its two sides and the cap, an edge point its side and the cap, repeated) and (n, 2, 3)
+    the ends of the edge each lies on (a corner: itself twice)."""
+    pts, faces, edges = [], [], []
     for k, (p, q) in enumerate(zip(xy, np.roll(xy, -1, axis=0))):
         t = _cuts(0.0, 1.0, spacing_m / max(float(np.linalg.norm(q - p)), 1e-12))[:-1]
         pts.append(np.column_stack([p + t[:, None] * (q - p), np.full(len(t), z_m)]))
         f = np.repeat(np.stack([sides[k], cap, cap])[None], len(t), axis=0)
         f[0, 0] = sides[k - 1]
         faces.append(f)
-    return np.vstack(pts), np.vstack(faces)
+        e = np.repeat(np.array([[*p, z_m], [*q, z_m]])[None], len(t), axis=0)
+        e[0] = pts[-1][0]
+        edges.append(e)
+    return np.vstack(pts), np.vstack(faces), np.vstack(edges)
 
 
 def graph_nodes(pieces: Pieces, spacing_m: float, heights_m: list[float], floor_m: float | None,
-                ceiling_m: float | None) -> tuple[np.ndarray, np.ndarray]:
+                ceiling_m: float | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The nodes on the pieces' edges (see the module docstring), before dropping those inside others:
-    (n, 3) points and (n, 3, 3) the outward normals of the faces each lies on (repeated to 3; ``_search``).
+    (n, 3) points, (n, 3, 3) the outward normals of the faces each lies on (repeated to 3; ``_search``) and
+    (n, 2, 3) the ends of the edge it may slide along (``_slide``; a corner of a ring: itself twice).
 
     ``heights_m``: heights every vertical edge gets a node at (start, goal, floor, ceiling) when it spans them."""
     lo_lim = -math.inf if floor_m is None else floor_m
     hi_lim = math.inf if ceiling_m is None else ceiling_m
-    pts, faces = [np.zeros((0, 3))], [np.zeros((0, 3, 3))]
+    pts, faces, edges = [np.zeros((0, 3))], [np.zeros((0, 3, 3))], [np.zeros((0, 2, 3))]
     for i, (xy, z0, z1) in enumerate(zip(pieces.corners, pieces.z_lo - EPS_M, pieces.z_hi + EPS_M)):
         lo, hi = max(z0, lo_lim), min(z1, hi_lim)
         if lo > hi:
@@ -209,12 +231,14 @@ def graph_nodes(pieces: Pieces, spacing_m: float, heights_m: list[float], floor_
         for z, cap in ((z1, np.array([0.0, 0.0, 1.0])), (z0, np.array([0.0, 0.0, -1.0]))):
             if lo_lim <= z <= hi_lim:  # the roof (bottom) ring holds the vertical edges' ends
                 zs = zs[zs != z]
-                p, f = _ring_nodes(xy, sides, cap, z, spacing_m)
-                pts.append(p)
-                faces.append(f)
+                for out, new in zip((pts, faces, edges), _ring_nodes(xy, sides, cap, z, spacing_m)):
+                    out.append(new)
         pts.append(np.column_stack([np.repeat(xy, len(zs), axis=0), np.tile(zs, len(xy))]))
         faces.append(np.repeat(np.stack([np.roll(sides, 1, axis=0), sides, sides], axis=1), len(zs), axis=0))
-    return np.vstack(pts), np.vstack(faces)
+        ends = np.stack([np.column_stack([xy, np.full(len(xy), lo)]), np.column_stack([xy, np.full(len(xy), hi)])],
+                        axis=1)
+        edges.append(np.repeat(ends, len(zs), axis=0))
+    return np.vstack(pts), np.vstack(faces), np.vstack(edges)
 
 
 def _wraps(normals: np.ndarray, d_in: np.ndarray, d_out: np.ndarray, tol: float = 1e-9) -> np.ndarray:
@@ -270,6 +294,33 @@ def _search(pts: np.ndarray, faces: np.ndarray, pieces: Pieces, bound_m: float) 
     return path[::-1]
 
 
+def _length(pts_m: np.ndarray) -> float:
+    return float(np.sum(np.linalg.norm(np.diff(pts_m, axis=0), axis=1)))
+
+
+def _slide(pts_m: np.ndarray, edges_m: np.ndarray) -> np.ndarray:
+    """The path ``pts_m`` (K, 3) with each point moved along its edge ``edges_m`` (K, 2, 3) to the shortest
+    polyline through those edges (the length is convex in the positions along the edges: L-BFGS-B)."""
+    p0, d = edges_m[:, 0], edges_m[:, 1] - edges_m[:, 0]
+    dd = np.einsum("kd,kd->k", d, d)
+    movable = dd > 1e-18
+    t0 = np.where(movable, np.einsum("kd,kd->k", pts_m - p0, d) / np.maximum(dd, 1e-18), 0.0)
+
+    def length(t: np.ndarray) -> tuple[float, np.ndarray]:
+        seg = np.diff(p0 + t[:, None] * d, axis=0)
+        norm = np.maximum(np.linalg.norm(seg, axis=1), 1e-12)
+        unit = seg / norm[:, None]
+        pull = np.zeros_like(p0)
+        pull[:-1] -= unit
+        pull[1:] += unit
+        return float(np.sum(norm)), np.einsum("kd,kd->k", pull, d)
+
+    bounds = [(0.0, 1.0) if m else (t, t) for m, t in zip(movable, t0)]
+    res = minimize(length, np.clip(t0, 0.0, 1.0), jac=True, method="L-BFGS-B", bounds=bounds,
+                   options={"ftol": 1e-13, "gtol": 1e-9})
+    return np.where(movable[:, None], p0 + res.x[:, None] * d, pts_m)
+
+
 def grown_pieces(scenario: Scenario) -> list[Prism]:
     """Every obstacle of ``scenario`` as the grown convex pieces the planner avoids (``Grown.of``)."""
     return list(Grown.of(scenario).shapes)
@@ -291,16 +342,17 @@ def shortest_path(scenario: Scenario, spacing_m: float = DEFAULT_SPACING_M,
         return None
     dist = float(np.linalg.norm(goal - start))
     if not pieces.blocked(start, goal[None])[0]:
-        return VisibilityPath(dist, np.vstack([start, goal]), 2, spacing_m, 0.0)
+        return VisibilityPath(dist, np.vstack([start, goal]), 2, spacing_m, 0.0, dist)
     heights = [float(start[2]), float(goal[2])] + [z for z in (pl.floor_z_m, pl.ceiling_z_m) if z is not None]
 
-    def nodes_at(spacing: float) -> tuple[np.ndarray, np.ndarray]:
-        pts, faces = graph_nodes(pieces, spacing, heights, pl.floor_z_m, pl.ceiling_z_m)
+    def nodes_at(spacing: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        pts, faces, edges = graph_nodes(pieces, spacing, heights, pl.floor_z_m, pl.ceiling_z_m)
         out = ~pieces.inside(pts)
-        return np.vstack([start, goal, pts[out]]), np.concatenate([np.zeros((2, 3, 3)), faces[out]])
+        return (np.vstack([start, goal, pts[out]]), np.concatenate([np.zeros((2, 3, 3)), faces[out]]),
+                np.concatenate([np.stack([start, start])[None], np.stack([goal, goal])[None], edges[out]]))
 
     spacing = float(spacing_m)
-    pts, faces = nodes_at(spacing)
+    pts, faces, edges = nodes_at(spacing)
     via = np.linalg.norm(pts - start, axis=1) + np.linalg.norm(pts - goal, axis=1)
     slack = _SLACK0
     while True:
@@ -311,15 +363,19 @@ def shortest_path(scenario: Scenario, spacing_m: float = DEFAULT_SPACING_M,
                 raise InputError(f"{scenario.source}: the visibility graph's corners alone are more than "
                                  f"{max_nodes} nodes within {bound:.0f} m; raise max_nodes")
             spacing = 2 * spacing if spacing < 1e5 else math.inf
-            pts, faces = nodes_at(spacing)
+            pts, faces, edges = nodes_at(spacing)
             via = np.linalg.norm(pts - start, axis=1) + np.linalg.norm(pts - goal, axis=1)
             inner = via <= bound
         idx = np.nonzero(inner)[0]
         path = _search(pts[idx], faces[idx], pieces, bound)
         if path is not None:
             p = pts[idx[path]]
-            length = float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
-            return VisibilityPath(length, p, len(idx), spacing, (len(p) - 2) * (spacing + 2 * EPS_M))
+            graph_m = _length(p)
+            slid = _slide(p, edges[idx[path]])
+            if np.any(pieces.blocked_pairs(slid[:-1], slid[1:])) or not _length(slid) < graph_m:
+                slid = p
+            return VisibilityPath(_length(slid), slid, len(idx), spacing, (len(p) - 2) * (spacing + 2 * EPS_M),
+                                  graph_m)
         if np.all(inner):
             return None
         slack *= 2.0

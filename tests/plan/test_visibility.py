@@ -70,7 +70,8 @@ def test_a_low_wide_wall_is_flown_over() -> None:
     path = shortest_path(s)
     assert_clear(s, path)
     assert over_m(10.0) - 1e-6 <= path.length_m <= over_m(10.0) + path.error_bound_m
-    assert path.length_m < over_m(10.0) + 0.1  # the bend points slide along the roof edges: second order
+    assert path.graph_length_m >= path.length_m
+    assert path.length_m == pytest.approx(over_m(10.0), abs=0.005)  # the bends slid along the roof edges (to y = 0)
     assert np.max(path.points_m[:, 2]) == pytest.approx(20.0, abs=0.01)
 
 
@@ -86,7 +87,7 @@ def test_a_tall_wall_is_flown_around_at_the_start_height_exactly() -> None:
 def test_a_ceiling_below_the_walls_top_sends_the_path_around() -> None:
     low = wall(30.0, 18.0)
     free = shortest_path(scenario([low]))
-    assert free.length_m == pytest.approx(over_m(10.0), abs=0.1)  # over: 201.1 m < around 210.7 m
+    assert free.length_m == pytest.approx(over_m(10.0), abs=0.005)  # over: 201.1 m < around 210.7 m
     s = scenario([low], ceiling_z_m=15.0)
     capped = shortest_path(s)
     assert_clear(s, capped)
@@ -100,7 +101,7 @@ def test_a_raised_slab_is_flown_under_without_a_floor() -> None:
     s = replace(s, start_pos_m=(-100.0, 0.0, 20.0), goal_pos_m=(100.0, 0.0, 20.0))
     path = shortest_path(s)
     assert_clear(s, path)
-    assert over_m(2.0) - 1e-6 <= path.length_m <= over_m(2.0) + 0.1
+    assert path.length_m == pytest.approx(over_m(2.0), abs=0.005)
     assert np.min(path.points_m[:, 2]) == pytest.approx(18.0, abs=0.01)
 
 
