@@ -34,8 +34,8 @@ does not wrap can be shorter by a little: 2 mm on city-200-5km-s1.)  When that e
 alone exceed it, ``InputError``.
 
 **Sliding.**  The graph's path is then improved: each bend point slides along its edge (a corner of a roof
-stays) to the shortest polyline through the same edges (convex in the positions: L-BFGS-B), kept when every
-segment is still clear, so ``length_m`` ≤ ``graph_length_m`` and is still an upper bound.
+stays) towards the shortest polyline through the same edges (convex in the positions: L-BFGS-B), the whole way
+or the largest of 1/2, 1/4, … 1/16 of it that keeps every segment clear, so ``length_m`` ≤ ``graph_length_m`` and is still an upper bound.
 
 **The error.**  Every edge of the graph is collision-free, so the graph's optimum L_G is a feasible path and
 L_G ≥ L* (the true shortest length).  The true path bends on convex edges of the union of the pieces, which are
@@ -46,9 +46,11 @@ that piece (a vertical move keeps the 2-D projection; along a roof edge the neig
 side face), so in general position the moved polyline is in the graph and by the triangle inequality
 L_G ≤ L* + Σ 2 δ_i ≤ L* + k · spacing.  That is ``error_bound_m``, k taken as the bends of the returned
 path (sliding only lowers the length); a bend on an edge partly inside another piece counts double, which the
-reported bound does not.  It is first order: at a bend inside an edge the length is stationary along the
-edge, so the real error is nearer Σ δ² / ℓ (ℓ the adjacent segment lengths; centimetres for 5 m spacing and
-50 m segments), and sliding removes that too when the graph found the true path's edges.  The 1 mm growth
+reported bound does not.  It is first order: at a bend inside an edge where the path touches nothing else the
+length is stationary along the edge, so the error there is nearer Σ δ² / ℓ (ℓ the adjacent segment lengths;
+centimetres for 5 m spacing and 50 m segments), and sliding removes it; where the path also grazes another
+piece (around a tall one's edge just over a low one's roof: the bench cities) sliding stops part way and the
+error stays first order (sliding took 0.02–0.11 m off the 200-obstacle 1 km cities).  The 1 mm growth
 adds ≤ 2 mm per bend.  Exact (up to the 1 mm) where the path bends only at corners at the start/goal
 heights or at roof corners.  With margin 0, two pieces that touch leave a zero-width crack a segment may slide
 along (each piece's interior is open); with a margin > 0 touching pieces overlap.
@@ -76,6 +78,8 @@ DEFAULT_SPACING_M = 5.0
 """Distance between nodes along a vertical or roof edge (at most: edges are cut uniformly)."""
 DEFAULT_MAX_NODES = 6000
 """Nodes of one search round above which the spacing is doubled."""
+SLIDE_STEPS = (1.0, 0.5, 0.25, 0.125, 0.0625)
+"""Parts of the way to the slid optimum tried, in order (``_slide``)."""
 _SLACK0 = 0.002
 """The first round's bound U: (1 + this) × the straight distance; the slack doubles per round."""
 
@@ -298,9 +302,11 @@ def _length(pts_m: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(pts_m, axis=0), axis=1)))
 
 
-def _slide(pts_m: np.ndarray, edges_m: np.ndarray) -> np.ndarray:
-    """The path ``pts_m`` (K, 3) with each point moved along its edge ``edges_m`` (K, 2, 3) to the shortest
-    polyline through those edges (the length is convex in the positions along the edges: L-BFGS-B)."""
+def _slide(pts_m: np.ndarray, edges_m: np.ndarray, pieces: Pieces) -> np.ndarray:
+    """The path ``pts_m`` (K, 3) with each point moved along its edge ``edges_m`` (K, 2, 3) towards the shortest
+    polyline through those edges (the length is convex in the positions along the edges: L-BFGS-B), the whole
+    way or the first of ``SLIDE_STEPS`` of it whose segments are all clear (another piece the path passes, not
+    in that problem, can stop it); ``pts_m`` when none is."""
     p0, d = edges_m[:, 0], edges_m[:, 1] - edges_m[:, 0]
     dd = np.einsum("kd,kd->k", d, d)
     movable = dd > 1e-18
@@ -318,7 +324,12 @@ def _slide(pts_m: np.ndarray, edges_m: np.ndarray) -> np.ndarray:
     bounds = [(0.0, 1.0) if m else (t, t) for m, t in zip(movable, t0)]
     res = minimize(length, np.clip(t0, 0.0, 1.0), jac=True, method="L-BFGS-B", bounds=bounds,
                    options={"ftol": 1e-13, "gtol": 1e-9})
-    return np.where(movable[:, None], p0 + res.x[:, None] * d, pts_m)
+    best = np.where(movable[:, None], p0 + res.x[:, None] * d, pts_m)
+    for step in SLIDE_STEPS:  # the length is convex: any part of the way is shorter, the first clear one is kept
+        q = pts_m + step * (best - pts_m)
+        if _length(q) < _length(pts_m) and not np.any(pieces.blocked_pairs(q[:-1], q[1:])):
+            return q
+    return pts_m
 
 
 def grown_pieces(scenario: Scenario) -> list[Prism]:
@@ -371,9 +382,7 @@ def shortest_path(scenario: Scenario, spacing_m: float = DEFAULT_SPACING_M,
         if path is not None:
             p = pts[idx[path]]
             graph_m = _length(p)
-            slid = _slide(p, edges[idx[path]])
-            if np.any(pieces.blocked_pairs(slid[:-1], slid[1:])) or not _length(slid) < graph_m:
-                slid = p
+            slid = _slide(p, edges[idx[path]], pieces)
             return VisibilityPath(_length(slid), slid, len(idx), spacing, (len(p) - 2) * (spacing + 2 * EPS_M),
                                   graph_m)
         if np.all(inner):
