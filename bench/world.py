@@ -1,15 +1,15 @@
 """World figures: generated cities of polygons, cylinders and boxes; time to plan, gap, path length, verification.
 
     python bench/world.py [--sizes 20,50,100,200] [--spans-km 1,3,5] [--seeds 3] [--time-limit 60] [--fly]
-                          [--geojson-city]
+                          [--geojson-city] [--vis-spacing 5]
 
 Each city: obstacles in a corridor between a start at (-L/2, 0, 30 m) heading east at 15 m/s and a goal at
 (+L/2, 0, 30 m), a third each polygons (L, U, courtyard-free random convex and non-convex), cylinders (masts,
 r 3–15 m) and boxes, 20–80 m tall, no two overlapping; margin 5 m, dt 1 s, horizon 1.25·L / 18 m/s, ceiling
 120 m.  Per city: the time to the first plan and to the final one, its status and proven gap, the path length
-against the 2-D visibility-graph shortest path at the start altitude (obstacles lower than it ignored, so a
-path climbing over one can be shorter), the verification result, and with ``--fly`` the clearance flown in
-JSBSim by ``mavplan.validate``.  ``--geojson-city`` adds the city of ``bench/city_geojson.py``.
+(the polyline through the planned steps to arrival) against the 3-D visibility-graph shortest path among the
+grown obstacles (``mavplan.plan.visibility``: its nodes, spacing h, error bound and run time), the
+verification result, and with ``--fly`` the clearance flown in JSBSim by ``mavplan.validate``.  ``--geojson-city`` adds the city of ``bench/city_geojson.py``.
 """
 
 from __future__ import annotations
@@ -21,16 +21,14 @@ import time
 from pathlib import Path
 
 import numpy as np
-import shapely
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
-from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry import Point, Polygon
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from mavplan.core.scenario import Box, scenario_from_dict  # noqa: E402
 from mavplan.core.shapes import cylinder, polygon_prism  # noqa: E402
 from mavplan.errors import MavplanError  # noqa: E402
+from mavplan.plan.visibility import shortest_path  # noqa: E402
 
 Z_FLY_M = 30.0
 MARGIN_M = 5.0
@@ -98,45 +96,8 @@ def make_city(n: int, span_m: float, seed: int) -> dict:
     }
 
 
-def grown_footprints(scenario, z_m: float) -> list[Polygon]:  # noqa: ANN001
-    """Footprints grown by the margin of every obstacle whose grown height range holds ``z_m``."""
-    d = scenario.planner.safety_margin_m
-    out = []
-    for b in scenario.obstacles:
-        if b.min_m[2] - d < z_m < b.max_m[2] + d:
-            out.append(Polygon([(b.min_m[0] - d, b.min_m[1] - d), (b.max_m[0] + d, b.min_m[1] - d),
-                                (b.max_m[0] + d, b.max_m[1] + d), (b.min_m[0] - d, b.max_m[1] + d)]))
-    for s in scenario.solids:
-        if s.z_min_m - d < z_m < s.z_max_m + d:
-            out += [Polygon(p.xy_m).buffer(d, join_style="mitre", mitre_limit=50.0) for p in s.pieces]
-    return out
-
-
-def visibility_length(scenario, max_nodes: int = 900) -> float | None:  # noqa: ANN001
-    """Shortest start→goal path in the plane z = start height around the grown footprints (None: too many nodes)."""
-    start, goal = np.asarray(scenario.start_pos_m[:2]), np.asarray(scenario.goal_pos_m[:2])
-    union = shapely.union_all(grown_footprints(scenario, scenario.start_pos_m[2]))
-    polys = [union] if union.geom_type == "Polygon" else list(getattr(union, "geoms", []))
-    nodes = [start, goal]
-    for p in polys:
-        for ring in [p.exterior, *p.interiors]:
-            c = np.asarray(ring.coords)[:-1]
-            cen = np.asarray(p.centroid.coords[0])
-            nodes += list(c + 1e-3 * (c - cen) / np.maximum(np.linalg.norm(c - cen, axis=1, keepdims=True), 1e-9))
-    if len(nodes) > max_nodes:
-        return None
-    pts = np.asarray(nodes)
-    shapely.prepare(union)
-    i, j = np.triu_indices(len(pts), 1)
-    lines = shapely.linestrings(np.stack([pts[i], pts[j]], axis=1))
-    free = ~shapely.relate_pattern(union, lines, "T********") if not union.is_empty else np.ones(len(i), bool)
-    w = np.linalg.norm(pts[i] - pts[j], axis=1)
-    g = csr_matrix((w[free], (i[free], j[free])), shape=(len(pts), len(pts)))
-    dist = dijkstra(g, directed=False, indices=0)
-    return float(dist[1]) if np.isfinite(dist[1]) else math.inf
-
-
-def run_case(data: dict, time_limit_s: float, fly: bool, extra_solids=()) -> dict:  # noqa: ANN001
+def run_case(data: dict, time_limit_s: float, fly: bool, extra_solids=(),  # noqa: ANN001
+             vis_spacing_m: float = 5.0) -> dict:
     from mavplan.core.obstacles import with_solids
     from mavplan.plan import verify
     from mavplan.plan.solve import plan
@@ -146,9 +107,12 @@ def run_case(data: dict, time_limit_s: float, fly: bool, extra_solids=()) -> dic
         scen = with_solids(scen, extra_solids, data["name"])
     row: dict = {"name": scen.name, "n_obst": len(scen.obstacles) + len(scen.solids),
                  "pieces": len(scen.obstacles) + sum(len(s.pieces) for s in scen.solids), "N": scen.planner.n_steps}
+    t_vis = time.monotonic()
+    vis = shortest_path(scen, spacing_m=vis_spacing_m)
+    row.update(vis_s=time.monotonic() - t_vis, vis_m=vis.length_m if vis else None,
+               vis_nodes=vis.nodes if vis else None, vis_spacing_m=vis.spacing_m if vis else None,
+               vis_bound_m=vis.error_bound_m if vis else None)
     t0 = time.monotonic()
-    vis = visibility_length(scen)
-    row["vis_m"] = vis
     info: dict = {}
     try:
         traj = plan(scen, time_limit_s=time_limit_s, quiet=True, stats=info.update)
@@ -213,9 +177,10 @@ def print_row(r: dict) -> None:
     print(f"{r['name']:<22} {r['n_obst']:>4} {r['pieces']:>5} {r['N']:>4} {_fmt(r.get('binaries'), 'd'):>7} "
           f"{r['result']:<16} {_fmt(r.get('first_s'), '.2f'):>7} {_fmt(r.get('final_s'), '.2f'):>7} "
           f"{_fmt(r.get('gap'), '.2%'):>7} {_fmt(r.get('objective'), '.3f'):>7} {_fmt(bound, '.3f'):>7} "
-          f"{_fmt(r.get('length_m'), '.0f'):>6} {_fmt(r.get('vis_m'), '.0f'):>6} "
-          f"{_fmt(ratio, '.3f'):>6} {_fmt(r.get('verified'), ''):>5} {_fmt(r.get('flown_clear_m'), '.2f'):>6} "
-          f"{_fmt(r.get('lazy'), ''):>6}",
+          f"{_fmt(r.get('length_m'), '.1f'):>7} {_fmt(r.get('vis_m'), '.1f'):>7} {_fmt(ratio, '.4f'):>9} "
+          f"{_fmt(r.get('vis_nodes'), 'd'):>5} {_fmt(r.get('vis_spacing_m'), 'g'):>3} "
+          f"{_fmt(r.get('vis_bound_m'), '.0f'):>4} {_fmt(r.get('vis_s'), '.1f'):>5} "
+          f"{_fmt(r.get('verified'), ''):>5} {_fmt(r.get('flown_clear_m'), '.2f'):>6} {_fmt(r.get('lazy'), ''):>6}",
           flush=True)
 
 
@@ -226,6 +191,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--fly", action="store_true", help="fly each plan in JSBSim and report the flown clearance")
+    ap.add_argument("--vis-spacing", type=float, default=5.0,
+                    help="node spacing (m) of the 3-D visibility graph along the obstacles' edges")
     ap.add_argument("--geojson-city", action="store_true", help="add the GeoJSON city of bench/city_geojson.py")
     ap.add_argument("--compare-boxes", action="store_true",
                     help="only: cities of boxes planned by the box search and as polygons by the prisms path")
@@ -236,12 +203,13 @@ def main(argv: list[str] | None = None) -> int:
                 compare_with_boxes(n, float(a.spans_km.split(",")[0]) * 1000, seed, a.time_limit)
         return 0
     print(f"{'city':<22} {'obst':>4} {'piece':>5} {'N':>4} {'bins':>7} {'result':<16} {'first':>7} {'final':>7} "
-          f"{'gap':>7} {'cost':>7} {'bound':>7} {'len':>6} {'vis2d':>6} {'ratio':>6} {'ok':>5} {'flown':>6} {'lazy':>6}")
+          f"{'gap':>7} {'cost':>7} {'bound':>7} {'len':>7} {'vis3d':>7} {'len/vis3d':>9} {'nodes':>5} {'h':>3} "
+          f"{'err':>4} {'vis_s':>5} {'ok':>5} {'flown':>6} {'lazy':>6}")
     rows = []
     for span in (float(s) * 1000 for s in a.spans_km.split(",")):
         for n in (int(x) for x in a.sizes.split(",")):
             for seed in range(1, a.seeds + 1):
-                rows.append(run_case(make_city(n, span, seed), a.time_limit, a.fly))
+                rows.append(run_case(make_city(n, span, seed), a.time_limit, a.fly, vis_spacing_m=a.vis_spacing))
                 print_row(rows[-1])
     if a.geojson_city:
         from bench.city_geojson import city
@@ -252,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
         data["name"] = "geojson-city-1km"
         o = data["origin"]
         solids = geojson_obstacles(city(1000.0, 60, 1), Origin(o["lat_deg"], o["lon_deg"], o["alt_amsl_m"]), "city")
-        rows.append(run_case(data, a.time_limit, a.fly, solids))
+        rows.append(run_case(data, a.time_limit, a.fly, solids, a.vis_spacing))
         print_row(rows[-1])
     return 0
 
