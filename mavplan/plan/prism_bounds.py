@@ -23,7 +23,7 @@ from mavplan.core.geometry import points_inside
 from mavplan.core.scenario import Box, Scenario
 from mavplan.core.shapes import Prism
 from mavplan.core.trajectory import Trajectory
-from mavplan.errors import MavplanError
+from mavplan.errors import InfeasibleError, MavplanError
 from mavplan.plan import boxes as solve
 
 
@@ -179,6 +179,12 @@ def box_plan(scenario: Scenario, time_limit_s: float) -> Trajectory | None:
     """A quick safe plan: every piece replaced by the box around it grown by the margin (the search of
     ``mavplan.plan.search``, which is fast on boxes).  The grown box holds the grown piece and the box it
     stands on holds the real piece, so the plan is safe for the real shapes too.  None when it finds none."""
+    return box_plan_or_proof(scenario, time_limit_s)[0]
+
+
+def box_plan_or_proof(scenario: Scenario, time_limit_s: float) -> tuple[Trajectory | None, bool]:
+    """``box_plan`` and whether its search proved the restriction has no plan: (plan, False), (None, True), or
+    (None, False) when it found none in the time."""
     boxes = []
     for s, solid in enumerate(scenario.solids):
         d = scenario.solid_margin_of(s)
@@ -187,6 +193,8 @@ def box_plan(scenario: Scenario, time_limit_s: float) -> Trajectory | None:
             boxes.append(Box(tuple(lo + d), tuple(hi - d), solid.name, d))
     boxed = replace(scenario, obstacles=tuple(scenario.obstacles) + tuple(boxes), solids=())
     try:
-        return solve.plan(boxed, time_limit_s=time_limit_s, quiet=True)
+        return solve.plan(boxed, time_limit_s=time_limit_s, quiet=True), False
+    except InfeasibleError:
+        return None, True
     except MavplanError:
-        return None
+        return None, False

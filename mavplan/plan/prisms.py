@@ -29,13 +29,15 @@ from mavplan.core.scenario import Scenario, check_start_envelope
 from mavplan.core.trajectory import Trajectory
 from mavplan.errors import InfeasibleError, NoSolutionError, UnsafePlanError
 from mavplan.plan import boxes as solve, verify
-from mavplan.plan.prism_bounds import box_plan, lower_bound
+from mavplan.plan.prism_bounds import box_plan, box_plan_or_proof, lower_bound
 from mavplan.plan.prism_lazy import Grown, Rules, initial, lazy_solve, plan_points, subset_model
 from mavplan.plan.prism_polish import polish
 
 MAX_LAZY_ROUNDS = solve.MAX_LAZY_ROUNDS
 WARM_FRACTION = 0.25
-"""Share of the time limit the first plan (around boxes that hold the pieces, by the exact box search) may take."""
+"""Share of the time limit the first plan (around boxes that hold the pieces, by the exact box search) may take ..."""
+WARM_MAX_FRACTION = 0.6
+"""... and, when it found none in that time, the share of the time it may have gone on to (``_first_plan``)."""
 BOUND_FRACTION = 0.25
 """Share of the time limit the lower bound (the box search on boxes inside the pieces) may take."""
 POLISH_FRACTION = 0.15
@@ -74,6 +76,18 @@ def _polish(scenario: Scenario, steps: tuple[int, ...], grown: Grown, chosen: se
     return warm
 
 
+def _first_plan(scenario: Scenario, time_limit_s: float, t0: float, progress: solve.Progress) -> Trajectory | None:
+    """The first safe plan: ``box_plan`` within ``WARM_FRACTION`` of the time; when it has none (and did not prove
+    there is none), once more until ``WARM_MAX_FRACTION`` of the time has gone, since without a plan the bound and
+    the lazy MILP have nothing to return (a fixed wing 520 m among 4 obstacles at 20 s under load: no plan at all)."""
+    warm, proved_none = box_plan_or_proof(scenario, WARM_FRACTION * time_limit_s)
+    left = t0 + WARM_MAX_FRACTION * time_limit_s - time.monotonic()
+    if warm is None and not proved_none and left > 0:
+        progress.say(f"no plan around the boxes that hold the pieces yet; {left:.1f} s more", force=True)
+        warm, _ = box_plan_or_proof(scenario, left)
+    return warm
+
+
 def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool = False, *,
                      stats: Callable[[dict], None] | None = None) -> Trajectory:
     """Plan ``scenario`` (which has solids), verified against the real shapes; see the module docstring."""
@@ -92,7 +106,7 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
             stats(info)
         return traj
 
-    warm = box_plan(scenario, WARM_FRACTION * time_limit_s)
+    warm = _first_plan(scenario, time_limit_s, t0, progress)
     if warm is not None:
         info["first_feasible_s"] = time.monotonic() - t0
         progress.say(f"first plan {warm.objective:.4f}: around the boxes that hold the pieces", force=True)
