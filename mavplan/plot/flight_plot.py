@@ -93,9 +93,10 @@ def plot_flight(scenario: Scenario, mission: Mission, traj: Trajectory | None, l
     ax_side.set_ylabel("z (m)")
     ax_side.set_title("side view: height over time", fontsize=9)
     ax_side.legend(fontsize=7)
-    d = scenario.planner.safety_margin_m
+    d = min((scenario.margin_of(i) for i in range(len(scenario.obstacles) + len(scenario.solids))),
+            default=scenario.planner.safety_margin_m)
     ax_clr.plot(report.t_s, report.clearance_m, "r-", lw=1)
-    ax_clr.axhline(d, color="0.4", ls="--", lw=1, label=f"safety margin {d:g} m")
+    ax_clr.axhline(d, color="0.4", ls="--", lw=1, label=f"least safety margin {d:g} m")
     ax_clr.axhline(0.0, color="k", lw=1, label="touching a real box")
     finite = report.clearance_m[np.isfinite(report.clearance_m)]
     low = float(np.min(finite)) if len(finite) else 0.0

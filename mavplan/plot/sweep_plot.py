@@ -50,10 +50,9 @@ def worst_tracks(scenario: Scenario, tracks: list[tuple[np.ndarray, str]]) -> by
     FigureCanvasAgg(fig)
     top = fig.add_subplot(1, 2, 1)
     side = fig.add_subplot(1, 2, 2)
-    d = scenario.planner.safety_margin_m
-    for b in scenario.obstacles:
+    for i, b in enumerate(scenario.obstacles):
         for grow, style in ((0.0, dict(facecolor="0.6", edgecolor="k", alpha=0.6)),
-                            (d, dict(facecolor="none", edgecolor="0.4", linestyle="--"))):
+                            (scenario.margin_of(i), dict(facecolor="none", edgecolor="0.4", linestyle="--"))):
             top.add_patch(Rectangle((b.min_m[0] - grow, b.min_m[1] - grow), b.max_m[0] - b.min_m[0] + 2 * grow,
                                     b.max_m[1] - b.min_m[1] + 2 * grow, **style))
         top.annotate(f"{b.name} (top {b.max_m[2]:g} m)", (b.min_m[0], b.max_m[1]), fontsize=7)
