@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
             continue
         first = plan(sc, time_limit_s=args.time_limit, quiet=True)
         base = fly_unseen(sc, build_mission(sc, first), unseen, args.wind, args.turbulence, args.workers)
-        m0 = tuple(sc.margin_of(b) for b in range(len(sc.obstacles)))
+        m0 = tuple(sc.margin_of(b) for b in range(len(sc.obstacles) + len(sc.solids)))
         print(row(name, "as given", "-", f"{min(m0):.2f}..{max(m0):.2f}", base), flush=True)
         chosen = fly_unseen(res.scenario, res.mission, unseen, args.wind, args.turbulence, args.workers)
         m = res.margins_m
