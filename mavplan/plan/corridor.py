@@ -249,9 +249,37 @@ POLISH_S = 1.2
 """... and each polish of a plan (a homotopy that needs longer rarely ends cheap)."""
 
 
+SINK_SHARE = 0.6
+"""With a speed-dependent sink limit, the share of the time its restriction to the line's least value may use
+(``sink_restricted`` at airspeed_min: paper-2-fw with obstacle-1's margin at 10.5 m had a plan within 0.7 % in
+9.6 s of 15; restricted to the start's speed 16.2 m/s none in 15 s, and the search of the line without a plan to
+start from none in 60 s)."""
+
+
+def sink_restricted(scenario: Scenario, speed_m_s: float) -> Scenario:
+    """``scenario`` restricted to horizontal speeds ≥ ``speed_m_s`` (≥ airspeed_min) and the constant sink limit
+    s(``speed_m_s``) of its speed-dependent line: every plan of it keeps the line (the sector rows put u_j·v above
+    ``speed_m_s``, so the line's row at u_j·v allows at least s(``speed_m_s``)), and it is searched without the
+    coupling of z to x/y: a quick first plan, whose cost bounds the problem from above."""
+    veh = scenario.vehicle
+    return replace(scenario, vehicle=replace(veh, airspeed_min_m_s=speed_m_s, sink_rate_at_airspeed_min_m_s=None,
+                                             sink_rate_max_m_s=veh.sink_limit_m_s(speed_m_s)))
+
+
 def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, **kw) -> branch.SearchResult:  # noqa: ANN003
     """``mavplan.plan.search.search`` (same arguments), with the corridor LPs first under an along-track limit.
-    A corridor plan comes with the lower bound proved without the limit (a relaxation: the gap is honest)."""
+    A corridor plan comes with the lower bound proved without the limit (a relaxation: the gap is honest).
+    With a speed-dependent sink limit, its restriction to the line's least value (``sink_restricted`` at
+    airspeed_min) is searched first, for ``SINK_SHARE`` of the time; its plan starts the search of the model, whose
+    own bound is the one returned (the restriction's is not one of the model)."""
+    if env.limits(scenario).sink_coupled and "incumbent" not in kw:
+        t0 = time.monotonic()
+        first = search(sink_restricted(scenario, float(scenario.vehicle.airspeed_min_m_s)), steps,
+                       SINK_SHARE * time_limit_s, **kw)
+        rest = search(scenario, steps, time_limit_s - (time.monotonic() - t0),
+                      incumbent=None if first.acc is None else (first.acc, first.arrival_step), **kw)
+        return replace(rest, time_s=time.monotonic() - t0, nodes=rest.nodes + first.nodes,
+                       first_feasible_s=first.first_feasible_s if first.acc is not None else rest.first_feasible_s)
     if not env.limits(scenario).along:
         return branch.search(scenario, steps, time_limit_s, **kw)
     t0 = time.monotonic()

@@ -105,6 +105,15 @@ def _root_bound(p0: np.ndarray, v0: np.ndarray, goal: np.ndarray, K: int, dt: fl
     return float(np.sum(miss) / (dt * dt * (K - 0.5)))
 
 
+def _states(scenario: Scenario, acc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(pos (N+1, 3), vel (N+1, 3)) of accelerations (N, 3) from the initial state (eq. 14)."""
+    dt = scenario.planner.dt_s
+    p0, v0 = initial_state(scenario)
+    vel = v0 + dt * np.vstack([np.zeros(3), np.cumsum(acc, axis=0)])
+    pos = p0 + np.vstack([np.zeros(3), np.cumsum(dt * vel[:-1] + 0.5 * dt * dt * acc, axis=0)])
+    return pos, vel
+
+
 def _violation(scenario: Scenario, boxes_lohi: list[tuple[np.ndarray, np.ndarray]], pos: np.ndarray,
                segments: frozenset[tuple[int, int]], lim: env.Limits,
                vel: np.ndarray, acc: np.ndarray, sectors: tuple = (), zc: bool = False) -> tuple[str, int, int] | None:
@@ -156,9 +165,11 @@ def _violation(scenario: Scenario, boxes_lohi: list[tuple[np.ndarray, np.ndarray
 def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, rel_gap: float = 1e-4,
            segments: frozenset[tuple[int, int]] = frozenset(),
            arc_cuts: frozenset[tuple[int, float, int]] = frozenset(), progress=None,  # noqa: ANN001
-           max_nodes: int = 2_000_000, give_up_without_plan_s: float = math.inf) -> SearchResult:
+           max_nodes: int = 2_000_000, give_up_without_plan_s: float = math.inf,
+           incumbent: tuple[np.ndarray, int] | None = None) -> SearchResult:
     """Best-first search of the planning problem over arrival steps ``steps``; see the module docstring.
-    (With an along-track limit ``mavplan.plan.corridor.search`` tries corridor LPs first.)"""
+    (With an along-track limit ``mavplan.plan.corridor.search`` tries corridor LPs first.)  ``incumbent``
+    (accelerations (N, 3), arrival step): a plan to start from, kept when it is a plan of the model."""
     t0 = time.monotonic()
     deadline = t0 + time_limit_s
     base = forward_bounds(scenario).intersect(box_bounds(scenario))
@@ -167,7 +178,9 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
     lps = [AxisLP(scenario, i, base, arc_cuts) for i in range(3)]
     xy_lp = NodeLP(scenario, (0, 1), base, arc_cuts) if lim.coupled else None
     xyz_lp = NodeLP(scenario, (0, 1, 2), base, arc_cuts) if lim.sink_coupled else None
-    round_lp = NodeLP(scenario, (0, 1), base, arc_cuts, neighbours=False) if lim.along else None
+    round_axes = (0, 1, 2) if lim.sink_coupled else (0, 1)  # with the sink rows: z rounds with x/y
+    round_lp = NodeLP(scenario, round_axes, base, arc_cuts, neighbours=False) if lim.along or lim.sink_coupled \
+        else None
     boxes = scenario.inflated_obstacles
     boxes_lohi = [(np.asarray(bx.min_m, float), np.asarray(bx.max_m, float)) for bx in boxes]
     n = scenario.planner.n_steps
@@ -275,24 +288,33 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
             if progress is not None:
                 progress.say(f"new incumbent {ub:.4f} (arrival step {best_K})", force=True)
 
+    if incumbent is not None and int(incumbent[1]) in steps:
+        pos_i, vel_i = _states(scenario, incumbent[0])
+        if (abs(pos_i[int(incumbent[1])] - goal).max() <= 1e-4
+                and _violation(scenario, boxes_lohi, pos_i, segments, lim, vel_i, incumbent[0]) is None):
+            offer(np.asarray(incumbent[0], float), int(incumbent[1]))
+
     def round_sectors(node: _Node, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray) -> None:
-        """Primal heuristic (it only offers plans, it prunes nothing): the x/y LP of the node, solved again and
-        again with the first ``ROUND_BATCH`` steps outside the model kept in the sector they head in; a solution
-        that keeps every box and segment is a plan of the model."""
+        """Primal heuristic (it only offers plans, it prunes nothing): the x/y LP of the node (x/y/z with a
+        speed-dependent sink limit), solved again and again with the first ``ROUND_BATCH`` steps outside the model
+        (all of them without an along-track limit) kept in the sector they head in; a solution that keeps every
+        box and segment is a plan of the model."""
         fixed = dict(node.sectors)
         v, a = vel, acc
-        z_part, z_cost = (pos[:, 2], vel[:, 2], acc[:, 2]), float(np.sum(np.abs(acc[:, 2])))  # z is kept
+        with_z = len(round_axes) == 3
+        z_part, z_cost = (pos[:, 2], vel[:, 2], acc[:, 2]), float(np.sum(np.abs(acc[:, 2])))  # z is kept (x/y)
         for _ in range(n):
-            short = env.sector_shortfall(lim, v[:, :2], a[:, :2])
+            short = env.sector_shortfall(lim, v[:, :2], a[:, :2], v[:, 2])
             bad = [int(k) for k in np.nonzero(short > 1e-6)[0] if k >= 1 and k not in fixed]
             if not bad or time.monotonic() > deadline:
                 return
             for k in bad[:ROUND_BATCH]:
                 fixed[k] = env.sector_of(v[k, :2])
-            r = round_lp.relax(node.lo[:, :2], node.hi[:, :2], tuple(sorted(fixed.items())))
-            if r is None or r[1] is None or r[0] + z_cost >= ub:
+            cols = slice(None) if with_z else slice(0, 2)
+            r = round_lp.relax(node.lo[:, cols], node.hi[:, cols], tuple(sorted(fixed.items())))
+            if r is None or r[1] is None or r[0] + (0.0 if with_z else z_cost) >= ub:
                 return
-            parts = [round_lp.lay.unpack(r[1], i) for i in (0, 1)] + [z_part]
+            parts = [round_lp.lay.unpack(r[1], i) for i in round_axes] + ([] if with_z else [z_part])
             pos, v, a = (np.stack([p[j] for p in parts], axis=1) for j in range(3))
             bad_now = _violation(scenario, boxes_lohi, pos, segments, lim, v, a)
             if bad_now is None:
