@@ -119,6 +119,15 @@ def test_a_tower_is_passed_between_its_inscribed_and_circumscribed_circles() -> 
     assert np.allclose(path.points_m[:, 2], 10.0)
 
 
+def test_a_towers_own_margin_is_the_one_avoided() -> None:
+    tower = {"center_m": [0.0, 0.0], "radius_m": 10.0, "z_min_m": 0.0, "z_max_m": 100.0, "margin_m": 6.0}
+    path = shortest_path(scenario([tower]))
+    for piece in scenario([tower]).solids[0].pieces:  # grown by its own 6 m, not the scenario's 2 m
+        for a, b in zip(path.points_m[:-1], path.points_m[1:]):
+            assert not piece.inflated(6.0).segment_intersects(a, b)
+    assert around_circle_m(16.0) < path.length_m < around_circle_m(16.0 / math.cos(math.pi / 16))
+
+
 def test_every_leg_misses_every_grown_shape_in_a_mixed_block() -> None:
     obstacles = [
         {"polygon_m": [[-40, -30], [-10, -30], [-10, 30], [-20, 30], [-20, -20], [-30, -20], [-30, 30],
