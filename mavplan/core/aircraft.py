@@ -10,10 +10,16 @@ autopilot has authority left to hold the plan in wind and turbulence:
   turns (power runs out at ~38 m/s).
 - ``climb_rate_max_m_s`` 4.0: full throttle holds a 41° climb at 15.4 m/s (10.1 m/s vertical); 4 m/s is 40 % of
   it, the rest is the reserve TECS needs to hold airspeed in a gust.
-- ``sink_rate_max_m_s`` 1.8: the steady idle glide in the middle of the band, 17 m/s, sinks 1.87 m/s (0.88 at 12,
-  3.86 at 22), rounded down to 0.1.  Not ArduPilot's rule for TECS_SINK_MAX (the idle sink at AIRSPEED_MAX, 3.5
-  here before): ArduPlane's TECS holds the airspeed demand and at idle throttle stops lowering its height demand,
-  so a plan descending at 3.5 m/s at 13 m/s was flown level and ended 18 m above the goal.
+- ``sink_rate_at_airspeed_min_m_s`` 0.8 and ``sink_rate_max_m_s`` 2.8: the sink limit is the line from 0.8 m/s at
+  12 m/s to 2.8 m/s at 22 m/s, under the steady idle glide at every speed of the band.  The glide, measured every
+  0.5 m/s (sink 0.88 at 12, 1.04 at 13, 1.22 at 14, 1.42 at 15, 1.64 at 16, 1.87 at 17, 2.15 at 18, 2.90 at 20,
+  3.86 at 22 m/s) is convex: the line starts at its value at 12 m/s rounded down to 0.1 and ends at the largest
+  0.1 whose line stays under it (``jsbsim_model.sink_line``): tightest at 13.5-15.5 m/s, 0.01-0.02 m/s below the
+  glide, 0.08 below at 12 m/s, 1.06 at 22 m/s.  Why a line:
+  ArduPlane's TECS holds the airspeed demand and at idle throttle stops lowering its height demand, so a descent
+  steeper than the idle glide at the speed flown is flown nearly level: a plan descending at 3.5 m/s (then the
+  idle sink at 22 m/s, ArduPilot's rule for TECS_SINK_MAX) at 13 m/s ended 18 m above the goal, at 1.8 m/s (the
+  glide at 17 m/s, for every speed) 9.8 m above it.
   Measured by ``mavplan.flight.jsbsim_model.measure_envelope`` (``python bench/aircraft_envelope.py``).
 - ``bank_max_deg`` 30.0: a 30° bank is |a_xy| ≤ g·tan 30° = 5.66 m/s² at 1.15 g load; ArduPlane's default
   ROLL_LIMIT_DEG is 45°.
@@ -55,8 +61,8 @@ class AircraftEnvelope:
 
 AIRCRAFT: dict[str, AircraftEnvelope] = {
     "mpuav": AircraftEnvelope(airspeed_min_m_s=12.0, airspeed_max_m_s=22.0, climb_rate_max_m_s=4.0,
-                              sink_rate_max_m_s=1.8, bank_max_deg=30.0, accel_max_m_s2=0.8,
-                              decel_max_m_s2=0.4),
+                              sink_rate_max_m_s=2.8, bank_max_deg=30.0, accel_max_m_s2=0.8,
+                              decel_max_m_s2=0.4, sink_rate_at_airspeed_min_m_s=0.8),
 }
 """Bundled aircraft by name (``[vehicle] aircraft = "mpuav"``)."""
 

@@ -159,6 +159,9 @@ AIRSPEED_MAX_CAP_M_S = 22.0
 """... and at most ArduPlane's default AIRSPEED_MAX (22 m/s)."""
 CLIMB_RESERVE = 0.5
 """climb_rate_max: half the full-throttle climb rate (TECS needs throttle to correct speed and height)."""
+SINK_GRID_M_S = 0.5
+"""The sink line is checked against the idle glide at every this many m/s across the band (the glide's sink is
+convex in the speed: a line between two measured points lies above it in between)."""
 
 
 def _trims(airspeed_m_s: float, gamma_deg: float) -> Trim | None:
@@ -184,8 +187,19 @@ class EnvelopeMeasurement:
     level_max_speed_m_s: float
     half_throttle_speed_m_s: float
     full_throttle_climb_m_s: tuple[tuple[float, float], ...]   # (airspeed, climb rate) pairs
-    idle_sink_m_s: tuple[tuple[float, float], ...]             # (airspeed, steady glide sink rate) pairs
-    envelope: AircraftEnvelope
+    idle_sink_m_s: tuple[tuple[float, float], ...]             # (airspeed, steady glide sink rate) pairs, every
+    envelope: AircraftEnvelope                                 # SINK_GRID_M_S from airspeed_min to airspeed_max
+
+
+def sink_line(idle_sink_m_s: tuple[tuple[float, float], ...]) -> tuple[float, float]:
+    """(sink at the first speed, sink at the last) of the steepest line under the idle glide (airspeed, sink)
+    pairs, both rounded down to 0.1 m/s: from the glide's sink at the slowest speed, and at the fastest the
+    largest value whose line stays at or below every pair."""
+    (v_lo, s0), (v_hi, _) = idle_sink_m_s[0], idle_sink_m_s[-1]
+    low = math.floor(10.0 * s0 + 1e-9) / 10.0
+    top = min(low + (s - low) * (v_hi - v_lo) / (v - v_lo) for v, s in idle_sink_m_s[1:])
+    return low, max(low, math.floor(10.0 * top + 1e-9) / 10.0)
+
 
 
 def measure_envelope(airspeeds_m_s: tuple[float, ...] = ()) -> EnvelopeMeasurement:
@@ -195,13 +209,15 @@ def measure_envelope(airspeeds_m_s: tuple[float, ...] = ()) -> EnvelopeMeasureme
     ``airspeed_max``: the level airspeed at ``THROTTLE_RESERVE`` throttle, rounded down to 1 m/s, at most
     ``AIRSPEED_MAX_CAP_M_S``.
     ``climb_rate_max``: ``CLIMB_RESERVE`` × the smallest full-throttle climb rate (steepest trim) over the band,
-    rounded down to 0.5 m/s.  ``sink_rate_max``: the steady idle-glide sink rate (steepest trim with the
-    throttle ≥ 0) at the middle of the band (airspeed_min + airspeed_max) / 2, rounded down to 0.1 m/s.  Not
-    ArduPilot's rule for TECS_SINK_MAX (the idle sink at AIRSPEED_MAX): the plan descends at whatever speed it
+    rounded down to 0.5 m/s.  The sink limit is a line under the steady idle glide (steepest trim with the
+    throttle ≥ 0, measured every ``SINK_GRID_M_S`` across the band, ``sink_line``):
+    ``sink_rate_at_airspeed_min`` the glide's sink at airspeed_min, ``sink_rate_max`` the largest value at
+    airspeed_max whose line stays under every measured glide, both rounded down to 0.1 m/s.  Not ArduPilot's rule
+    for TECS_SINK_MAX (the idle sink at AIRSPEED_MAX) alone: the plan descends at whatever speed it
     flies, and ArduPlane's TECS, holding its airspeed demand at idle throttle, stops lowering its height demand
     (``AP_TECS::_update_height_demand``: the sink scaler shrinks while the throttle is at its minimum), so a
     descent steeper than the idle glide at the mission's speed is flown level (paper-2-fw with grown margins:
-    planned at 3.5 m/s near 13 m/s, flown 18 m high at the goal).  ``bank_max``: the bank whose load factor keeps the accelerated stall speed
+    planned at 3.5 m/s near 13 m/s, flown 18 m high at the goal; at 1.8 m/s, 9.8 m high).  ``bank_max``: the bank whose load factor keeps the accelerated stall speed
     ``TURN_STALL_MARGIN`` below airspeed_min, rounded down to 5°.
     """
     # the stall: the lowest level trim; the band's top: where level flight takes THROTTLE_RESERVE throttle
@@ -226,12 +242,14 @@ def measure_envelope(airspeeds_m_s: tuple[float, ...] = ()) -> EnvelopeMeasureme
         return -v * math.sin(math.radians(gamma))
 
     climbs = tuple((v, climb_rate(v)) for v in speeds)
-    sinks = tuple((v, sink_rate(v)) for v in speeds)
+    grid = np.arange(v_min, v_max + 1e-9, SINK_GRID_M_S)
+    sinks = tuple((float(v), sink_rate(float(v))) for v in grid)
+    sink_low, sink_top = sink_line(sinks)
     n_turn = (v_min / (TURN_STALL_MARGIN * stall)) ** 2
     bank = math.degrees(math.acos(min(1.0, 1.0 / n_turn)))
     env = AircraftEnvelope(
         airspeed_min_m_s=v_min, airspeed_max_m_s=v_max,
         climb_rate_max_m_s=math.floor(2.0 * CLIMB_RESERVE * min(c for _, c in climbs)) / 2.0,
-        sink_rate_max_m_s=math.floor(10.0 * sink_rate(0.5 * (v_min + v_max)) + 1e-9) / 10.0,
-        bank_max_deg=5.0 * math.floor(bank / 5.0))
+        sink_rate_max_m_s=sink_top, bank_max_deg=5.0 * math.floor(bank / 5.0),
+        sink_rate_at_airspeed_min_m_s=sink_low)
     return EnvelopeMeasurement(stall, level_max, half, climbs, sinks, env)

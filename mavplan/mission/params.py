@@ -129,7 +129,10 @@ def _held_to_envelope(scenario: Scenario, params: list[tuple[str, float]], speed
 
     Replaces the plan-scaled AIRSPEED_MAX / TECS_CLMB_MAX / TECS_SINK_MAX and adds AIRSPEED_MIN,
     STALL_PREVENTION, ROLL_LIMIT_DEG, TECS_VERT_ACC, TECS_TIME_CONST and the pitch limits; ``param_notes`` gives each
-    rule.
+    rule.  With a speed-dependent sink limit TECS_SINK_MAX is its top (at airspeed_max) and PTCH_LIM_MIN_DEG follows
+    its steepest descent angle.  TECS_SINK_MIN (ArduPlane's idle sink at cruise) is left at ArduPlane's 2.0 m/s:
+    mpuav's glide at 17 m/s sinks 1.87, and its decel_max_m_s2 is derived from 2.0 (``mavplan.core.aircraft``,
+    ``mavplan.mission.flyability``); lower, TECS would brake the airspeed demand below it at 22 m/s.
     """
     v = scenario.vehicle
     p = dict(params)
@@ -157,6 +160,9 @@ def _held_to_envelope(scenario: Scenario, params: list[tuple[str, float]], speed
     v_slow = v.airspeed_min_m_s if v.airspeed_min_m_s is not None else as_min
     climb_deg = math.degrees(math.atan2(p["TECS_CLMB_MAX"], v_slow))
     sink_deg = math.degrees(math.atan2(p["TECS_SINK_MAX"], v_slow))
+    if v.sink_rate_at_airspeed_min_m_s is not None and v.airspeed_max_m_s is not None:
+        # a speed-dependent sink limit: its steepest descent s(V)/V is at one end of the band (a line over V)
+        sink_deg = math.degrees(max(math.atan2(v.sink_limit_m_s(s), s) for s in (v_slow, v.airspeed_max_m_s)))
     p["PTCH_LIM_MAX_DEG"] = float(max(math.ceil(climb_deg + ENVELOPE_PITCH_HEADROOM_DEG), p["TECS_PITCH_MAX"]))
     p["PTCH_LIM_MIN_DEG"] = -float(math.ceil(sink_deg + ENVELOPE_PITCH_HEADROOM_DEG))
     return list(p.items())
@@ -198,7 +204,10 @@ def _envelope_notes(p: dict[str, float], scenario: Scenario) -> tuple[str, ...]:
                           f"{ROLL_OVERSHOOT_DEG:g} deg overshoot, both measured)) from a_max ({ax:g}, {ay:g}), "
                           "whole degrees down",
         "TECS_CLMB_MAX": f"the envelope's climb_rate_max {env(v.climb_rate_max_m_s, 'm/s')}",
-        "TECS_SINK_MAX": f"the envelope's sink_rate_max {env(v.sink_rate_max_m_s, 'm/s')}",
+        "TECS_SINK_MAX": f"the envelope's sink_rate_max {env(v.sink_rate_max_m_s, 'm/s')}" + (
+            "" if v.sink_rate_at_airspeed_min_m_s is None else
+            f" (the top of its sink line from {v.sink_rate_at_airspeed_min_m_s:g} m/s at airspeed_min: no plan "
+            "sinks faster, and slower speeds cannot sink that fast at idle anyway)"),
         "TECS_VERT_ACC": f"a_max_z {az:g} m/s^2, within the documented 1-10 m/s^2 (TECS limits the pitch demand's "
                          "rate to TECS_VERT_ACC / TAS)",
         "TECS_TIME_CONST": "the lower end of the documented 3-10 s (default 5): the height error after a climb "
@@ -206,6 +215,9 @@ def _envelope_notes(p: dict[str, float], scenario: Scenario) -> tuple[str, ...]:
                            "1.2 m at 3 s)",
         "PTCH_LIM_MAX_DEG": f"atan(TECS_CLMB_MAX / airspeed_min) + {ENVELOPE_PITCH_HEADROOM_DEG:g} deg, at least "
                             "TECS_PITCH_MAX",
-        "PTCH_LIM_MIN_DEG": f"-(atan(TECS_SINK_MAX / airspeed_min) + {ENVELOPE_PITCH_HEADROOM_DEG:g} deg)",
+        "PTCH_LIM_MIN_DEG": (f"-(atan(TECS_SINK_MAX / airspeed_min) + {ENVELOPE_PITCH_HEADROOM_DEG:g} deg)"
+                             if v.sink_rate_at_airspeed_min_m_s is None else
+                             f"-(the steepest descent of the sink line, max(atan(s(V) / V)) at airspeed_min and "
+                             f"airspeed_max, + {ENVELOPE_PITCH_HEADROOM_DEG:g} deg)"),
     }
     return tuple(f"{name} {p[name]:g}: {rule}" for name, rule in rules.items() if name in p)

@@ -249,7 +249,7 @@ POLISH_S = 1.2
 """... and each polish of a plan (a homotopy that needs longer rarely ends cheap)."""
 
 
-SINK_SHARE = 0.6
+SINK_SHARE = 0.8
 """With a speed-dependent sink limit, the share of the time its restriction to the line's least value may use
 (``sink_restricted`` at airspeed_min: paper-2-fw with obstacle-1's margin at 10.5 m had a plan within 0.7 % in
 9.6 s of 15; restricted to the start's speed 16.2 m/s none in 15 s, and the search of the line without a plan to
@@ -270,16 +270,11 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, **kw
     """``mavplan.plan.search.search`` (same arguments), with the corridor LPs first under an along-track limit.
     A corridor plan comes with the lower bound proved without the limit (a relaxation: the gap is honest).
     With a speed-dependent sink limit, its restriction to the line's least value (``sink_restricted`` at
-    airspeed_min) is searched first, for ``SINK_SHARE`` of the time; its plan starts the search of the model, whose
-    own bound is the one returned (the restriction's is not one of the model)."""
+    airspeed_min) is searched first, for ``SINK_SHARE`` of the time; its plan starts the search of the model (under
+    an along-track limit: of the model without it, a relaxation, for a cheaper plan that keeps the limit anyway
+    and for the bound), whose own bound is the one returned (the restriction's is not one of the model)."""
     if env.limits(scenario).sink_coupled and "incumbent" not in kw:
-        t0 = time.monotonic()
-        first = search(sink_restricted(scenario, float(scenario.vehicle.airspeed_min_m_s)), steps,
-                       SINK_SHARE * time_limit_s, **kw)
-        rest = search(scenario, steps, time_limit_s - (time.monotonic() - t0),
-                      incumbent=None if first.acc is None else (first.acc, first.arrival_step), **kw)
-        return replace(rest, time_s=time.monotonic() - t0, nodes=rest.nodes + first.nodes,
-                       first_feasible_s=first.first_feasible_s if first.acc is not None else rest.first_feasible_s)
+        return _sink_search(scenario, steps, time_limit_s, **kw)
     if not env.limits(scenario).along:
         return branch.search(scenario, steps, time_limit_s, **kw)
     t0 = time.monotonic()
@@ -301,6 +296,28 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, **kw
     rest = branch.search(scenario, steps, max(time_limit_s - (time.monotonic() - t0), 0.0), **kw)
     return replace(rest, time_s=time.monotonic() - t0, nodes=rest.nodes + free.nodes + scan.nodes,
                    lower_bound=max(rest.lower_bound, free.lower_bound))  # both bound the problem
+
+
+def _sink_search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, **kw) -> branch.SearchResult:  # noqa: ANN003
+    """``search`` with a speed-dependent sink limit: the restriction first, then the model from its plan."""
+    t0 = time.monotonic()
+    first = search(sink_restricted(scenario, float(scenario.vehicle.airspeed_min_m_s)), steps,
+                   SINK_SHARE * time_limit_s, **kw)
+    left = max(time_limit_s - (time.monotonic() - t0), 0.0)
+    if first.acc is None:
+        return search(scenario, steps, left, incumbent=None, **kw)
+    start = (first.acc, int(first.arrival_step))
+    if not env.limits(scenario).along:
+        rest = branch.search(scenario, steps, left, incumbent=start, **kw)
+    else:
+        free_sc = replace(scenario, vehicle=replace(scenario.vehicle, accel_max_m_s2=None, decel_max_m_s2=None))
+        rest = branch.search(free_sc, steps, left, incumbent=start, **kw)
+        if rest.acc is None or not along_ok(scenario, rest.acc):  # the restriction's plan, with the bound
+            rest = branch.SearchResult(first.acc, first.arrival_step, first.objective,
+                                       min(rest.lower_bound, first.objective), rest.proven, rest.nodes,
+                                       first.first_feasible_s, 0.0)
+    return replace(rest, time_s=time.monotonic() - t0, nodes=rest.nodes + first.nodes,
+                   first_feasible_s=first.first_feasible_s)
 
 
 class _Scan:

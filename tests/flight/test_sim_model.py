@@ -89,10 +89,10 @@ def test_the_bundled_envelope_table_is_what_the_model_measures():
     assert G_M_S2 * m.full_throttle_climb_m_s[-1][1] / m.full_throttle_climb_m_s[-1][0] >= mpuav.accel_max_m_s2  # full throttle's excess
     assert STALL_SPEED_M_S <= m.stall_speed_m_s < m.envelope.airspeed_min_m_s / 1.25
     # the derived limits really hold on the model: a trimmed climb at climb_rate_max and a steady idle glide
-    # at sink_rate_max both exist (the climb at airspeed_max and airspeed_min, the glide mid-band)
+    # along the sink line both exist (the climb at airspeed_max and airspeed_min, the glide at both ends)
     env = m.envelope
     for v in (env.airspeed_min_m_s, env.airspeed_max_m_s):
         trim(load_model(), v, math.degrees(math.asin(env.climb_rate_max_m_s / v)))
-    v_mid = 0.5 * (env.airspeed_min_m_s + env.airspeed_max_m_s)
-    tr = trim(load_model(), v_mid, -math.degrees(math.asin(env.sink_rate_max_m_s / v_mid)))
-    assert tr.throttle > 0.0
+    for v, sink in ((env.airspeed_min_m_s, env.sink_rate_at_airspeed_min_m_s), (env.airspeed_max_m_s,
+                                                                                env.sink_rate_max_m_s)):
+        assert trim(load_model(), v, -math.degrees(math.asin(sink / v))).throttle > 0.0
