@@ -39,7 +39,7 @@ def _turning(v0_m_s: float, brake_m_s2: float, brake_s: float, lateral_m_s2: flo
     vehicle = dataclasses.replace(base.vehicle, a_max_m_s2=(2.0, 2.0, 2.0), aircraft="mpuav",
                                   **{k: getattr(env, k) for k in ("airspeed_min_m_s", "airspeed_max_m_s",
                                                                   "climb_rate_max_m_s", "sink_rate_max_m_s",
-                                                                  "bank_max_deg")})
+                                                                  "bank_max_deg", "sink_rate_at_airspeed_min_m_s")})
     exit_ = traj.pos_m[-round(3.0 / DT) - 1]
     box = Box((float(exit_[0]) + 6.0, float(exit_[1]) - 10.0, -10.0), (float(exit_[0]) + 26.0, float(exit_[1]) + 30.0,
                                                                        60.0), "outside")
