@@ -203,7 +203,7 @@ def sink_line(idle_sink_m_s: tuple[tuple[float, float], ...]) -> tuple[float, fl
 
 
 def measure_envelope(airspeeds_m_s: tuple[float, ...] = ()) -> EnvelopeMeasurement:
-    """Measure the mpuav model's envelope from JSBSim trims (sea level, calm air; ~1 s).
+    """Measure the mpuav model's envelope from JSBSim trims (sea level, calm air; ~6 s).
 
     Stall speed: the lowest level trim.  ``airspeed_min``: ``STALL_MARGIN`` × stall, rounded up to 0.5 m/s.
     ``airspeed_max``: the level airspeed at ``THROTTLE_RESERVE`` throttle, rounded down to 1 m/s, at most
