@@ -9,7 +9,8 @@ moderate --seeds 20`` runs it (calm + seeds 0..19, margins grown until every fli
 then the mission it chose flies ``--unseen`` draws of the same wind and turbulence with seeds 1000.. (never flown
 by the validation).  For comparison the first-round mission (the scenario's own margins, no growth) flies the
 same unseen seeds.  Per scenario and mission: rounds, the final margins, how many unseen flights enter a real box
-(with its Clopper-Pearson 95 % interval), fail the verdict, the least clearance and the worst goal miss.
+(with its Clopper-Pearson 95 % interval), fail the verdict, the least clearance and the worst goal miss, and
+whether the tail allowance (``--tail-z``) was met or the last all-clear round's mission was kept.
 Goal of the issue: 0 of the 100 unseen flights enter a box.
 """
 
@@ -28,6 +29,7 @@ from mavplan.mission.build import build_mission
 from mavplan.plan.solve import plan
 from mavplan.sweep.draws import Range, draw_weather
 from mavplan.sweep.engine import FlightError, FlightTask, fly_many
+from mavplan.sweep.options import TAIL_Z
 from mavplan.sweep.stats import clopper_pearson
 from mavplan.sweep.until_safe import plan_until_safe
 
@@ -66,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="first seed of the generated scenarios")
     ap.add_argument("--time-limit", type=float, default=10.0, help="seconds per solve (default 10)")
     ap.add_argument("--workers", type=int, default=None, help="flight worker processes (default one per core)")
-    ap.add_argument("--tail-z", type=float, default=0.0, help="plan --validate's --tail-z (default 0)")
+    ap.add_argument("--tail-z", type=float, default=TAIL_Z, help=f"plan --validate's --tail-z (default {TAIL_Z:g})")
     args = ap.parse_args(argv)
     scenarios: list[tuple[str, Scenario]] = [
         (n, load_scenario(ROOT / "missions" / f"{n}.toml")) for n in ("paper-1-fw", "paper-2-fw")]
@@ -96,8 +98,9 @@ def main(argv: list[str] | None = None) -> int:
         print(row(name, "as given", "-", f"{min(m0):.2f}..{max(m0):.2f}", base), flush=True)
         chosen = fly_unseen(res.scenario, res.mission, unseen, args.wind, args.turbulence, args.workers)
         m = res.margins_m
+        tail = "tail met" if res.tail_met else f"kept round {res.chosen % len(res.rounds) + 1}, tail unmet"
         print(row(name, "validated", len(res.rounds), f"{min(m):.2f}..{max(m):.2f}", chosen)
-              + f"   ({time.monotonic() - t0:.0f} s)", flush=True)
+              + f"   ({tail}; {time.monotonic() - t0:.0f} s)", flush=True)
         never += chosen["entered"] == 0
     print(f"\nvalidated missions with 0 unseen entries: {never} of {len(scenarios)}")
     return 0

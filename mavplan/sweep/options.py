@@ -11,11 +11,11 @@ FLOOR_M = 0.5
 """Default least clearance every validation flight must keep to every real box (metres)."""
 ROUNDS = 8
 """Default number of plan-and-fly rounds."""
-TAIL_Z = 0.0
-"""Default ``--tail-z``: a box's clearance is judged as min(the least flown, mean − z·std over the seeded flights);
-0 is the least flown alone (the issue's rule).  2.33 (a normal fit's 1-in-100 flight) lets 20 draws answer for
-the unseen tail: bench/flyable_validate.py gen-5 went from 8/100 unseen entries to 0/100 with it, but paper-1-fw and
-paper-2-fw then grew margins until no mission passed (docs/sweep.md)."""
+TAIL_Z = 2.33
+"""Default ``--tail-z``: once every flight keeps the floor, an obstacle some flight came within 5 m of the floor of
+must also keep median − z·1.4826·MAD of the seeded flights' least clearances ≥ the floor (2.33: a robust normal
+fit's 1-in-100 flight), or its margin grows; 0 turns this off (the least flown alone).  If growing for it fails, the last mission
+every flight flew clear is kept (mavplan.sweep.until_safe, docs/sweep.md)."""
 GROWTH_STEP_M = 0.1
 """A margin grows by the excursion below the floor rounded up to this step (at least one step)."""
 
@@ -35,8 +35,10 @@ def add_validate_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--clearance-floor-m", type=float, default=FLOOR_M, metavar="M",
                    help=f"least clearance every validation flight must keep to every real box (default {FLOOR_M:g})")
     g.add_argument("--tail-z", type=float, default=TAIL_Z, metavar="Z",
-                   help=f"judge each box's clearance as the lesser of the least flown and mean - Z std over the "
-                   f"seeded flights (default {TAIL_Z:g}: the least flown only; 2.33: a normal fit's 1-in-100 flight)")
+                   help=f"once every flight keeps the floor, also grow the margin of each obstacle a flight came "
+                   f"within 5 m of the floor of until median - Z*1.4826*MAD of the seeded flights' clearances keeps it; "
+                   f"keep the last all-clear mission if that fails (default {TAIL_Z:g}: a normal fit's 1-in-100 "
+                   f"flight; 0: the least flown clearance alone)")
     g.add_argument("--validate-rounds", type=int, default=ROUNDS, metavar="N",
                    help=f"plan-and-fly rounds before giving up (default {ROUNDS})")
     g.add_argument("--workers", type=int, default=None, metavar="N",

@@ -1,15 +1,37 @@
 """Plan until flown-safe (``mavplan plan SCEN --validate``): fly the mission calm and on seeded draws, grow the
 margin of every obstacle (box, polygon or cylinder) a flight came too close to by the measured excursion, solve
-again.
+again; once every flight is clear, grow the margins the seeded flights' lower tail says unseen flights would need.
 
 One round: plan → mission → ``fly_many`` over the calm flight plus ``seeds`` draws (wind ``wind_m_s`` from a
 direction drawn uniformly on 0–360° per seed, ``turbulence`` seeded by the seed; seeds 0..N-1, so seeds from N
 on were never flown).  For each obstacle b (boxes, then solids: ``Scenario.margin_of``'s numbering), c_b = the
-least clearance any flight kept to its real shape, or lower: mean − z·std of the seeded flights' clearances to it
-(``tail_z``; default 0: the least only; 2.33: a normal fit's 1-in-100 flight).  The round passes when every
-flight's verdict passes and every c_b ≥ ``floor_m``.  Otherwise each obstacle with c_b < ``floor_m`` gets the
-margin ``margin_b + (floor_m − c_b)``, rounded up to 0.1 m (``Scenario.with_margins``) and the next round solves
-again, up to ``max_rounds`` rounds.
+least clearance any flight kept to its real shape.  The round **passes** when every flight's verdict passes and
+every c_b ≥ ``floor_m``.  Otherwise each obstacle with c_b < ``floor_m`` gets the margin ``margin_b + (floor_m −
+c_b)``, rounded up to 0.1 m (``Scenario.with_margins``) and the next round solves again, up to ``max_rounds``.
+
+The tail allowance (``tail_z`` = Z, default 2.33; 0 turns it off): a passing round is returned only when, for every
+obstacle some flight came within ``APPROACH_M`` of the floor (c_b < floor_m + APPROACH_M), t_b = median − Z·σ̂ of
+the N seeded flights' least clearances to it (σ̂ = 1.4826 × their median absolute deviation) is ≥ ``floor_m`` too;
+otherwise those obstacles grow by ``floor_m − t_b`` and the loop goes on.  Why: 20 draws that all pass say little
+about a 5 % tail (0.95^20 = 36 % of such samples show none of it), so the flights never flown are judged by a fit.
+For an obstacle the flights pass close to, a flight's least clearance is the planned clearance minus its
+excursion towards it, and over the draws (wind direction, turbulence) it spread nearly normally: gen-5 of
+``bench/flyable_validate.py`` at its 2 m margin, 100 unseen seeds: median 4.65 m, σ̂ 3.79 m (std 3.55 m), 8 below
+0 m against the normal's 10 %.  Its 20 seeded flights: least +1.17 m, median 3.62 m, σ̂ 3.08 m, t = −3.56 m.
+Z = 2.33 is the normal's 1-in-100 flight: with t_b ≥ the floor an unseen flight enters with P ≤ Φ(−2.33 −
+floor/σ) < 1 %.  Median and MAD, not mean and std: a few flights on other paths far from the obstacle move them by
+at most one order statistic each, where one flight 40 m out multiplies the std.  The whole sample's spread, not
+only its lowest order statistics: gen-5's five lowest (1.17–1.64 m) were a tight lucky draw (no seed had wind from
+170–243°, where the unseen entries were), and a lower-half normal fit or the least minus a spread of the lowest
+order statistics put its 1-in-100 flight at +0.6–0.7 m: no growth, 8/100 unseen entries.
+Obstacles no flight came within ``APPROACH_M`` of are not fitted: their spread measures flights on paths far from
+them, not excursions a margin cures (paper-2-fw's obstacle-3: least clearances 17–88 m, mean − 2.33·std −3.0 m;
+under that rule its margin grew 9.1 → 30.1 m over six rounds with identical flights, the plan far from it, until
+no plan existed).  The fit is judged only on a round whose every flight passed: while a flight enters, its own
+excursion is the evidence and the round's spread mostly measures that flight.  If growing for the tail leaves no
+plan or mission, brings a failure no margin cures, or uses up the rounds, the last passing round's mission is
+returned (it kept the floor on every flight flown; ``SafeResult.tail_met`` is False and stderr says why): the
+allowance never costs a mission the least flown clearance accepts.
 
 What a flight must show: the calm flight passes the whole verdict (``mavplan.validate``: clearance, ground, the goal
 within the margin, the accelerations and the envelope).  A flight in wind or turbulence must keep the floor to every
@@ -25,6 +47,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import statistics
 import sys
 from dataclasses import dataclass
 from typing import Callable
@@ -39,7 +62,11 @@ from mavplan.sweep.engine import FlightError, FlightTask, fly_many
 from mavplan.sweep.options import FLOOR_M, GROWTH_STEP_M, ROUNDS, TAIL_Z
 from mavplan.validate import ENTERS, ValidationReport, obstacle_names
 
-
+APPROACH_M = 5.0
+"""The tail allowance fits only obstacles some flight came within this much of the floor (m): farther ones' spread
+measures other paths, not the excursions a margin cures (module docstring)."""
+MAD_TO_STD = 1.4826
+"""σ of a normal sample = 1.4826 × its median absolute deviation (1 / Φ⁻¹(3/4))."""
 
 @dataclass(frozen=True)
 class Round:
@@ -55,6 +82,11 @@ class Round:
     passed: bool
     worst_goal_miss_m: float = 0.0
     """The largest goal miss of the flights in wind or turbulence (reported, not failed)."""
+    tail_clearance_m: tuple[float, ...] = ()
+    """Per obstacle, t_b = mean − Z·std of the seeded flights' least clearances (m); inf where not fitted (no
+    flight within ``APPROACH_M`` of the floor, Z 0, or fewer than 3 seeds)."""
+    tail_met: bool = True
+    """Every t_b ≥ the floor (the tail allowance; judged on a passing round)."""
 
 
 @dataclass(frozen=True)
@@ -65,10 +97,17 @@ class SafeResult:
     trajectory: Trajectory
     mission: Mission
     rounds: tuple[Round, ...]
+    chosen: int = -1
+    """Index into ``rounds`` of the round whose mission this is (the last, unless growing for the tail failed)."""
 
     @property
     def margins_m(self) -> tuple[float, ...]:
-        return self.rounds[-1].margins_m
+        return self.rounds[self.chosen].margins_m
+
+    @property
+    def tail_met(self) -> bool:
+        """The chosen round also met the tail allowance (False: kept because growing for it failed)."""
+        return self.rounds[self.chosen].tail_met
 
 
 def validation_weathers(wind_m_s: float, turbulence: str, seeds: int) -> list[Weather]:
@@ -105,6 +144,16 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
     current = scenario
     rounds: list[Round] = []
     names = obstacle_names(scenario)
+    passing: tuple[int, Scenario, Trajectory, Mission] | None = None   # the last round every flight passed
+
+    def settle(why: str) -> SafeResult:
+        """The last passing round's mission, when growing for the tail allowance came to ``why``."""
+        i, sc, tr, mi = passing
+        if not quiet:
+            print(f"{scenario.name}: keeping round {i + 1}'s mission (every flight kept the floor; the tail "
+                  f"allowance is not met): {why}", file=sys.stderr)
+        return SafeResult(sc, tr, mi, tuple(rounds), chosen=i)
+
     for k in range(1, max_rounds + 1):
         margins = tuple(current.margin_of(b) for b in range(len(names)))
         try:
@@ -113,40 +162,54 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
         except MavplanError as exc:
             if k == 1:   # the scenario as given: its own error (infeasible, bad option, ...)
                 raise
-            raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: with the margins "
-                                   f"{_margins_text(names, margins)} grown in round {k - 1} no mission can be "
-                                   f"made ({exc})") from None
+            why = (f"with the margins {_margins_text(names, margins)} grown in round {k - 1} no mission can be "
+                   f"made ({exc})")
+            if passing:
+                return settle(why)
+            raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: {why}") from None
         tasks = [FlightTask(scenario.name, current, mission, tuple(mission.params), w) for w in weathers]
         reports = fly_many(tasks, workers=workers, scheduler=scheduler, progress=not quiet)
         if isinstance(reports[0], FlightError) and reports[0].kind == "EnvelopeError":
             raise EnvelopeError(reports[0].message)   # not even the calm flight can start: exit 9
         for w, r in zip(weathers, reports):
             if isinstance(r, FlightError):
-                raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: the flight in "
-                                       f"{_describe(w)} cannot be flown ({r.message})")
+                why = f"the flight in {_describe(w)} cannot be flown ({r.message})"
+                if passing:
+                    return settle(why)
+                raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: {why}")
         clear = tuple(min(r.obstacles[b].min_clearance_m for r in reports) for b in range(len(names)))
-        judged = tuple(min(c, _tail(reports[1:], b, tail_z)) for b, c in enumerate(clear))
+        tails = tail_clearances(reports[1:], clear, floor_m, tail_z)
         i_worst = min(range(len(reports)), key=lambda i: (reports[i].min_clearance_m, i))
         blocking = [(w, why) for w, r in zip(weathers, reports) if (why := _blocking(current, w, r))]
         failed = sum(1 for w, r in zip(weathers, reports) if _blocking(current, w, r) or r.min_clearance_m < floor_m)
-        ok = not blocking and all(c >= floor_m for c in judged)
+        ok = not blocking and all(c >= floor_m for c in clear)
+        tail_ok = all(t >= floor_m for t in tails)
         miss = max((r.goal_miss_m for w, r in zip(weathers[1:], reports[1:])), default=0.0)
-        rounds.append(Round(margins, len(reports), failed, clear, reports[i_worst], weathers[i_worst], ok, miss))
+        rounds.append(Round(margins, len(reports), failed, clear, reports[i_worst], weathers[i_worst], ok, miss,
+                            tails, tail_ok))
         if not quiet:
             worst = reports[i_worst]
             print(f"{scenario.name}: validation round {k}: margins {_margins_text(names, margins)}; "
                   f"{len(reports)} flights (calm + {seeds} × {wind_m_s:g} m/s, {turbulence}), {failed} failed; "
                   f"least clearance {worst.min_clearance_m:+.2f} m ({_describe(weathers[i_worst])}), judged with "
-                  f"the tail {min(judged, default=math.inf):+.2f} m; worst goal miss in wind {miss:.1f} m",
+                  f"the tail {min(tails, default=math.inf):+.2f} m; worst goal miss in wind {miss:.1f} m",
                   file=sys.stderr)
         if ok:
-            return SafeResult(current, traj, mission, tuple(rounds))
-        grow = {b: round(margins[b] + _step_up(floor_m - c), 9) for b, c in enumerate(judged) if c < floor_m}
+            if tail_ok:
+                return SafeResult(current, traj, mission, tuple(rounds))
+            passing = (k - 1, current, traj, mission)
+            grow = {b: round(margins[b] + _step_up(floor_m - t), 9) for b, t in enumerate(tails) if t < floor_m}
+        else:
+            grow = {b: round(margins[b] + _step_up(floor_m - c), 9) for b, c in enumerate(clear) if c < floor_m}
         if not grow:
             w, why = blocking[0]
-            raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: the flight in "
-                                   f"{_describe(w)} fails ({why}), and no obstacle margin cures that")
+            why = f"the flight in {_describe(w)} fails ({why}), and no obstacle margin cures that"
+            if passing:
+                return settle(why)
+            raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: {why}")
         current = current.with_margins(grow)
+    if passing:
+        return settle(f"the tail allowance asks for more than {max_rounds} rounds")
     last = rounds[-1]
     raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights in {max_rounds} rounds: the "
                            f"last (margins {_margins_text(names, last.margins_m)}) kept "
@@ -168,15 +231,24 @@ def _blocking(scenario: Scenario, weather: Weather, r: ValidationReport) -> str 
     return None
 
 
+def tail_clearances(seeded: list[ValidationReport], least_m: tuple[float, ...], floor_m: float,
+                    z: float) -> tuple[float, ...]:
+    """t_b per obstacle (m): ``_tail`` of the seeded flights for each obstacle whose least flown clearance
+    ``least_m[b]`` is within ``APPROACH_M`` of ``floor_m``, inf for the others (not fitted)."""
+    return tuple(_tail(seeded, b, z) if c < floor_m + APPROACH_M else math.inf for b, c in enumerate(least_m))
+
+
 def _tail(seeded: list[ValidationReport], b: int, z: float) -> float:
-    """mean − z·std of the seeded flights' least clearances to obstacle ``b`` (inf with fewer than 3 flights or z 0):
-    the clearance a flight beyond the ones flown may come down to, if they were normal."""
+    """median − z·σ̂ of the seeded flights' least clearances to obstacle ``b`` (m), σ̂ = ``MAD_TO_STD`` × the median
+    absolute deviation from the median: a normal fit's 1-in-Φ(−z)⁻¹ flight whose centre and spread a few flights
+    on other paths far away move by at most one order statistic each (mean and std they move without bound).
+    inf with fewer than 3 flights or z 0."""
     values = [r.obstacles[b].min_clearance_m for r in seeded]
     if z <= 0 or len(values) < 3 or not all(map(math.isfinite, values)):
         return math.inf
-    mean = sum(values) / len(values)
-    std = math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1))
-    return mean - z * std
+    centre = statistics.median(values)
+    spread = MAD_TO_STD * statistics.median(abs(v - centre) for v in values)
+    return centre - z * spread
 
 
 def _step_up(excursion_m: float) -> float:

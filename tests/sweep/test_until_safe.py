@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import statistics
 from dataclasses import replace
 
 import pytest
@@ -100,17 +101,18 @@ def test_wind_flights_are_judged_for_what_a_margin_cures(side_box):
 
 
 def test_the_tail_of_the_seeded_clearances_stands_for_the_unseen_flights():
-    """A box's clearance is judged as mean − z·std of the seeded flights (z 2.33: a normal fit's 1-in-100 flight):
-    twenty flights that all kept 1.6–3.4 m from it do not show the unseen one that comes within 0.5 m."""
+    """A box's tail clearance is median − z·1.4826·MAD of the seeded flights (z 2.33: a normal fit's 1-in-100
+    flight): twenty flights that all kept 1.6–3.4 m from it do not show the unseen one that comes within 0.5 m
+    (more cases in tests/sweep/test_tail_rule.py)."""
     from types import SimpleNamespace
 
     def flights(values):
         return [SimpleNamespace(obstacles=(SimpleNamespace(min_clearance_m=v),)) for v in values]
 
     spread = [2.5 + 0.9 * math.sin(k) for k in range(20)]
-    mean = sum(spread) / 20
-    std = math.sqrt(sum((v - mean) ** 2 for v in spread) / 19)
-    assert min(spread) > 1.5 and _tail(flights(spread), 0, 2.33) == pytest.approx(mean - 2.33 * std)
+    median = statistics.median(spread)
+    mad = statistics.median(abs(v - median) for v in spread)
+    assert min(spread) > 1.5 and _tail(flights(spread), 0, 2.33) == pytest.approx(median - 2.33 * 1.4826 * mad)
     assert _tail(flights(spread), 0, 2.33) < 1.2 < min(spread)
     assert _tail(flights(spread), 0, 0.0) == math.inf            # z 0: the least flown clearance alone
     assert _tail(flights([1.0, 2.0]), 0, 2.33) == math.inf        # too few flights for a spread
@@ -118,9 +120,9 @@ def test_the_tail_of_the_seeded_clearances_stands_for_the_unseen_flights():
 
 def test_tail_z_grows_the_margin_at_least_as_far_as_the_least_flown_clearance(side_box, capsys):
     scenario, out = side_box
-    assert _plan(scenario, out, "--force") == 0
+    assert _plan(scenario, out, "--force", "--tail-z", "0") == 0
     plain = json.loads((out / "plan.json").read_text())["scenario"]["obstacles"][0]["margin_m"]
     capsys.readouterr()
-    assert _plan(scenario, out, "--force", "--tail-z", "3") == 0
+    assert _plan(scenario, out, "--force") == 0    # the default --tail-z 2.33
     assert "judged with the tail" in capsys.readouterr().err
     assert json.loads((out / "plan.json").read_text())["scenario"]["obstacles"][0]["margin_m"] >= plain
