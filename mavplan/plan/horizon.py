@@ -131,19 +131,25 @@ def route(scenario: Scenario) -> Route | None:
     return None if path is None else Route.through(path.points_m)
 
 
-def waypoint(guide: Route, grown: Grown, from_m: float, ahead_m: float) -> float:
-    """The arc length (m) of the window's waypoint about ``ahead_m`` beyond ``from_m``: the first of the points
-    at ``WAYPOINT_RANGE`` shares of ``ahead_m`` beyond ``from_m`` (the full look-ahead first) that is ``WAYPOINT_CLEAR_M`` outside the bounding box of every grown
-    piece (``grown``), else the clearest of them.  The route hugs the grown corners; a waypoint there would make
-    the window pass through a corner, or lie inside the box ``box_plan`` puts round a piece."""
-    shares = sorted(np.linspace(*WAYPOINT_RANGE, 16), key=lambda f: abs(f - 1.0))
-    arcs = [from_m + f * ahead_m for f in shares]
-    pts = np.array([guide.at(a) for a in arcs])
-    if not len(grown.keys):
-        return arcs[0]
-    out = np.maximum(grown.lo[None] - pts[:, None], pts[:, None] - grown.hi[None]).max(axis=2).min(axis=1)
+def waypoint(guide: Route, grown: Grown, from_m: float, step_m: float, steps: int) -> float:
+    """The arc length (m) of the window's waypoint: ``from_m`` plus a whole number m of steps of ``step_m``
+    (metres per step at the window's speed), m from ``WAYPOINT_RANGE`` × ``steps``, the nearest ``steps``
+    first, the first that is ``WAYPOINT_CLEAR_M`` outside the bounding box of every grown piece (``grown``),
+    else the clearest of them.  A whole number of steps: where the route runs along the velocity, flying on
+    reaches the waypoint at a step, at no cost.  Clear: the route hugs the grown corners, and a waypoint there
+    would make the window pass through a corner, or lie inside the box ``box_plan`` puts round a piece."""
+    lo, hi = max(1, math.ceil(WAYPOINT_RANGE[0] * steps)), max(1, math.floor(WAYPOINT_RANGE[1] * steps))
+    arcs = [from_m + m * step_m for m in sorted(range(lo, hi + 1), key=lambda m: abs(m - steps))]
+    out = _outside(grown, np.array([guide.at(a) for a in arcs]))
     ok = np.nonzero(out >= WAYPOINT_CLEAR_M)[0]
     return arcs[int(ok[0]) if len(ok) else int(np.argmax(out))]
+
+
+def _outside(grown: Grown, pts_m: np.ndarray) -> np.ndarray:
+    """Per point (M, 3): how far (m) it is outside the nearest grown piece's bounding box (< 0: inside one)."""
+    if not len(grown.keys):
+        return np.full(len(pts_m), np.inf)
+    return np.maximum(grown.lo[None] - pts_m[:, None], pts_m[:, None] - grown.hi[None]).max(axis=2).min(axis=1)
 
 
 def window_scenario(scenario: Scenario, grown: Grown, pos_m: np.ndarray, vel_m_s: np.ndarray,
@@ -210,12 +216,17 @@ def receding_plan(scenario: Scenario, time_limit_s: float, progress: Progress | 
     while k < n:
         rest_m = max(guide.length_m - s_m, 0.0)
         need = rest_m / max((n - k) * dt, 1e-9)
-        ahead = WINDOW_S * max(float(np.linalg.norm(v)), need, 1e-3)
+        speed = max(float(np.linalg.norm(v)), need, 1e-3)
+        ahead = WINDOW_S * speed
         done = None
         for shrink in (1.0, 0.5):
             final = rest_m <= FINAL_SHARE * ahead * shrink
-            goal_s = guide.length_m if final else waypoint(guide, grown, s_m, ahead * shrink)
-            goal = np.asarray(scenario.goal_pos_m, float) if final else guide.at(goal_s)
+            m = max(1, round(WINDOW_S * shrink / dt))
+            if final:
+                goal_s, goal = guide.length_m, np.asarray(scenario.goal_pos_m, float)
+            else:
+                goal_s = waypoint(guide, grown, s_m, speed * dt, m)
+                goal = guide.at(goal_s)
             steps = n - k if final else min(n - k, max(1, math.ceil((goal_s - s_m) / max(need, 1e-3) / dt)),
                                             math.ceil(WINDOW_SLACK * WINDOW_S * shrink / dt))
             left = deadline - time.monotonic()
