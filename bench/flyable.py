@@ -3,7 +3,8 @@
     python bench/flyable.py [--time-limit 10] [--runs 3] [--generated 10] [--seed 0]
 
 Part 1: paper-1 and paper-2 planned with the bundled aircraft's envelope (``missions/paper-N-fw.toml``, with its
-along-track limit), with that envelope but no along-track limit (``no along``), and as the paper's point mass
+along-track limit and its speed-dependent sink line), with that envelope but the constant sink limit 1.8 m/s it
+had before the line (``sink 1.8``), with no along-track limit (``no along``), and as the paper's point mass
 (``missions/paper-N.toml``), alternately in the same run: median time to the proof (``> limit`` when not
 proven), median proven gap, search nodes, objective Σ|a|, the smallest and largest horizontal speed, the largest
 sink, the largest along-track deceleration and acceleration of the plan (d|v_xy|/dt), and the ratios of the times.
@@ -105,10 +106,17 @@ def point_mass(d: dict) -> dict:
     return d
 
 
+def constant_sink(d: dict) -> dict:
+    """The scenario's envelope with the constant sink limit 1.8 m/s of mpuav before its sink line (no aircraft
+    name, which would bring the line back)."""
+    veh = {k: v for k, v in d["vehicle"].items() if k not in ("aircraft", "sink_rate_at_airspeed_min_m_s")}
+    return {**d, "vehicle": {**veh, "sink_rate_max_m_s": 1.8}}
+
+
 def no_along(d: dict) -> dict:
     """The scenario's envelope without its along-track limit (the envelope before it had one)."""
     keep = ("v_max_m_s", "a_max_m_s2", "airspeed_min_m_s", "airspeed_max_m_s", "climb_rate_max_m_s",
-            "sink_rate_max_m_s", "bank_max_deg")
+            "sink_rate_max_m_s", "bank_max_deg", "sink_rate_at_airspeed_min_m_s")
     return {**d, "vehicle": {k: d["vehicle"][k] for k in keep if k in d["vehicle"]}}
 
 
@@ -122,10 +130,11 @@ def main(argv: list[str] | None = None) -> int:
     lim = args.time_limit
     print(f"time limit {lim:g} s per solve, single-threaded HiGHS; medians of {args.runs} runs\n")
     print(HEADER)
-    models = (("envelope", lambda d: d), ("no along", no_along), ("point mass", point_mass))
+    models = (("envelope", lambda d: d), ("sink 1.8", constant_sink), ("no along", no_along),
+              ("point mass", point_mass))
     for n in (1, 2):
         d = load_scenario(MISSIONS / f"paper-{n}-fw.toml").to_dict()
-        scenarios = [scenario_from_dict(f(d)) for _, f in models[:2]] + [load_scenario(MISSIONS / f"paper-{n}.toml")]
+        scenarios = [scenario_from_dict(f(d)) for _, f in models[:3]] + [load_scenario(MISSIONS / f"paper-{n}.toml")]
         runs: list[list[dict]] = [[] for _ in models]
         for _ in range(args.runs):  # alternate, so that the load of the machine hits every model alike
             for m, sc in enumerate(scenarios):
@@ -133,8 +142,8 @@ def main(argv: list[str] | None = None) -> int:
         for (name, _), rs in zip(models, runs):
             print(row(f"paper-{n}", name, rs, lim))
         walls = [med([r["wall_s"] for r in rs]) for rs in runs]
-        print(f"{'':12s} ratio of times: envelope / point mass {walls[0] / walls[2]:.2f}x, "
-              f"envelope / no along {walls[0] / walls[1]:.2f}x")
+        print(f"{'':12s} ratio of times: envelope / point mass {walls[0] / walls[3]:.2f}x, "
+              f"envelope / no along {walls[0] / walls[2]:.2f}x, envelope / sink 1.8 {walls[0] / walls[1]:.2f}x")
     print(f"\n{args.generated} generated scenarios (aircraft mpuav, dt 0.25 s), one run each")
     print(HEADER)
     proven = within = planned = 0
