@@ -253,7 +253,9 @@ SINK_SHARE = 0.8
 """With a speed-dependent sink limit, the share of the time its restriction to the line's least value may use
 (``sink_restricted`` at airspeed_min: paper-2-fw with obstacle-1's margin at 10.5 m had a plan within 0.7 % in
 9.6 s of 15; restricted to the start's speed 16.2 m/s none in 15 s, and the search of the line without a plan to
-start from none in 60 s)."""
+start from none in 60 s; at 0.6 paper-2-fw had no plan in 10 s at load 3-5) ..."""
+SINK_SHARE_NO_ALONG = 0.3
+"""... or without an along-track limit (no corridor scan: the search's dives find a plan early), this share."""
 
 
 def sink_restricted(scenario: Scenario, speed_m_s: float) -> Scenario:
@@ -270,7 +272,8 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, **kw
     """``mavplan.plan.search.search`` (same arguments), with the corridor LPs first under an along-track limit.
     A corridor plan comes with the lower bound proved without the limit (a relaxation: the gap is honest).
     With a speed-dependent sink limit, its restriction to the line's least value (``sink_restricted`` at
-    airspeed_min) is searched first, for ``SINK_SHARE`` of the time; its plan starts the search of the model (under
+    airspeed_min) is searched first, for ``SINK_SHARE`` of the time (``SINK_SHARE_NO_ALONG`` without an along-track
+    limit); its plan starts the search of the model (under
     an along-track limit: of the model without it, a relaxation, for a cheaper plan that keeps the limit anyway
     and for the bound), whose own bound is the one returned (the restriction's is not one of the model)."""
     if env.limits(scenario).sink_coupled and "incumbent" not in kw:
@@ -301,8 +304,9 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, **kw
 def _sink_search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, **kw) -> branch.SearchResult:  # noqa: ANN003
     """``search`` with a speed-dependent sink limit: the restriction first, then the model from its plan."""
     t0 = time.monotonic()
+    share = SINK_SHARE if env.limits(scenario).along else SINK_SHARE_NO_ALONG
     first = search(sink_restricted(scenario, float(scenario.vehicle.airspeed_min_m_s)), steps,
-                   SINK_SHARE * time_limit_s, **kw)
+                   share * time_limit_s, **kw)
     left = max(time_limit_s - (time.monotonic() - t0), 0.0)
     if first.acc is None:
         return search(scenario, steps, left, incumbent=None, **kw)
