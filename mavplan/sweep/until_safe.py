@@ -29,7 +29,8 @@ them, not excursions a margin cures (paper-2-fw's obstacle-3: least clearances 1
 under that rule its margin grew 9.1 → 30.1 m over six rounds with identical flights, the plan far from it, until
 no plan existed).  The fit is judged only on a round whose every flight passed: while a flight enters, its own
 excursion is the evidence and the round's spread mostly measures that flight.  If growing for the tail leaves no
-plan or mission, brings a failure no margin cures, or uses up the rounds, the last passing round's mission is
+plan or mission or brings a failure no margin cures, the next round tries half that growth (then a quarter, ...,
+down to 0.1 m, within ``max_rounds``); when none works, or the rounds are used up, the last passing round's mission is
 returned (it kept the floor on every flight flown; ``SafeResult.tail_met`` is False and stderr says why): the
 allowance never costs a mission the least flown clearance accepts.
 
@@ -127,7 +128,8 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
                     max_rounds: int = ROUNDS, tail_z: float = TAIL_Z, time_limit_s: float = 60.0,
                     formulation: str = "mavplan",
                     workers: int | None = None, scheduler: str | None = None, quiet: bool = False) -> SafeResult:
-    """Plan, build the mission, fly it calm and on ``seeds`` draws; grow margins until every flight is clear."""
+    """Plan, build the mission, fly it calm and on ``seeds`` draws; grow margins until every flight is clear and
+    the tail allowance (``tail_z``) is met, or keep the last all-clear mission when growing for it fails."""
     if not (math.isfinite(wind_m_s) and 0 <= wind_m_s <= WIND_MAX_M_S):
         raise InputError(f"--wind must be within 0–{WIND_MAX_M_S:g} m/s, got {wind_m_s}")
     if turbulence not in LEVELS:
@@ -145,6 +147,19 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
     rounds: list[Round] = []
     names = obstacle_names(scenario)
     passing: tuple[int, Scenario, Trajectory, Mission] | None = None   # the last round every flight passed
+    tail_growth: dict[int, float] = {}   # what the tail asked of that round's margins (m), halved on each failure
+
+    def retry(why: str) -> Scenario | None:
+        """After a failure ``why`` following growth for the tail: the passing round's scenario with half that
+        growth (None: nothing to halve, or no round passed)."""
+        nonlocal tail_growth
+        if not passing or all(d <= GROWTH_STEP_M for d in tail_growth.values()):
+            return None
+        tail_growth = {b: _step_up(d / 2) for b, d in tail_growth.items()}
+        sc = passing[1]
+        if not quiet:
+            print(f"{scenario.name}: {why}; trying half the tail's growth", file=sys.stderr)
+        return sc.with_margins({b: round(sc.margin_of(b) + d, 9) for b, d in tail_growth.items()})
 
     def settle(why: str) -> SafeResult:
         """The last passing round's mission, when growing for the tail allowance came to ``why``."""
@@ -164,6 +179,9 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
                 raise
             why = (f"with the margins {_margins_text(names, margins)} grown in round {k - 1} no mission can be "
                    f"made ({exc})")
+            if (nxt := retry(why)) is not None:
+                current = nxt
+                continue
             if passing:
                 return settle(why)
             raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: {why}") from None
@@ -171,12 +189,15 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
         reports = fly_many(tasks, workers=workers, scheduler=scheduler, progress=not quiet)
         if isinstance(reports[0], FlightError) and reports[0].kind == "EnvelopeError":
             raise EnvelopeError(reports[0].message)   # not even the calm flight can start: exit 9
-        for w, r in zip(weathers, reports):
-            if isinstance(r, FlightError):
-                why = f"the flight in {_describe(w)} cannot be flown ({r.message})"
-                if passing:
-                    return settle(why)
-                raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: {why}")
+        unflown = [f"the flight in {_describe(w)} cannot be flown ({r.message})"
+                   for w, r in zip(weathers, reports) if isinstance(r, FlightError)]
+        if unflown:
+            if (nxt := retry(unflown[0])) is not None:
+                current = nxt
+                continue
+            if passing:
+                return settle(unflown[0])
+            raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: {unflown[0]}")
         clear = tuple(min(r.obstacles[b].min_clearance_m for r in reports) for b in range(len(names)))
         tails = tail_clearances(reports[1:], clear, floor_m, tail_z)
         i_worst = min(range(len(reports)), key=lambda i: (reports[i].min_clearance_m, i))
@@ -192,18 +213,22 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
             print(f"{scenario.name}: validation round {k}: margins {_margins_text(names, margins)}; "
                   f"{len(reports)} flights (calm + {seeds} × {wind_m_s:g} m/s, {turbulence}), {failed} failed; "
                   f"least clearance {worst.min_clearance_m:+.2f} m ({_describe(weathers[i_worst])}), judged with "
-                  f"the tail {min(tails, default=math.inf):+.2f} m; worst goal miss in wind {miss:.1f} m",
+                  f"the tail {_tail_text(names, tails)}; worst goal miss in wind {miss:.1f} m",
                   file=sys.stderr)
         if ok:
             if tail_ok:
                 return SafeResult(current, traj, mission, tuple(rounds))
             passing = (k - 1, current, traj, mission)
-            grow = {b: round(margins[b] + _step_up(floor_m - t), 9) for b, t in enumerate(tails) if t < floor_m}
+            tail_growth = {b: _step_up(floor_m - t) for b, t in enumerate(tails) if t < floor_m}
+            grow = {b: round(margins[b] + d, 9) for b, d in tail_growth.items()}
         else:
             grow = {b: round(margins[b] + _step_up(floor_m - c), 9) for b, c in enumerate(clear) if c < floor_m}
         if not grow:
             w, why = blocking[0]
             why = f"the flight in {_describe(w)} fails ({why}), and no obstacle margin cures that"
+            if (nxt := retry(why)) is not None:
+                current = nxt
+                continue
             if passing:
                 return settle(why)
             raise ValidationFailed(f"{scenario.name}: no mission passes its validation flights: {why}")
@@ -251,6 +276,15 @@ def _tail(seeded: list[ValidationReport], b: int, z: float) -> float:
     return centre - z * spread
 
 
+def _tail_text(names: list[str], tails: tuple[float, ...]) -> str:
+    """The lowest fitted tail clearance and its obstacle, or that none was fitted."""
+    fitted = [(t, n) for n, t in zip(names, tails) if math.isfinite(t)]
+    if not fitted:
+        return "(no obstacle within reach)"
+    t, n = min(fitted)
+    return f"{t:+.2f} m ({n})"
+
+
 def _step_up(excursion_m: float) -> float:
     """The excursion rounded up to whole ``GROWTH_STEP_M`` (so a margin that only just fails still grows)."""
     return GROWTH_STEP_M * math.ceil(excursion_m / GROWTH_STEP_M - 1e-9)
@@ -281,9 +315,10 @@ def from_args(args: argparse.Namespace, scenario: Scenario,
                           workers=args.workers, scheduler=args.scheduler,
                           quiet=args.quiet)
     if not args.quiet:
-        last = res.rounds[-1]
+        last = res.rounds[res.chosen]
         names = obstacle_names(scenario)
-        print(f"{scenario.name}: flown-safe after {len(res.rounds)} round(s): margins "
+        kept = "" if res.tail_met else f" (round {res.chosen + 1}'s mission, the tail allowance not met)"
+        print(f"{scenario.name}: flown-safe after {len(res.rounds)} round(s){kept}: margins "
               f"{_margins_text(names, res.margins_m)}; worst flight {last.worst.min_clearance_m:+.2f} m "
               f"({_describe(last.worst_weather)})", file=sys.stderr)
     return res

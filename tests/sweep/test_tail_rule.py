@@ -107,9 +107,17 @@ def test_the_tail_grows_the_margin_and_the_next_round_meets_it(faked):
     assert res.mission.plan.n == 2 and not res.rounds[0].tail_met and res.rounds[0].passed
 
 
-def test_when_growing_for_the_tail_leaves_no_plan_the_all_clear_mission_is_kept(faked):
-    faked["rounds"] = [[1.4] + GEN5, None]
+def test_when_growing_for_the_tail_leaves_no_plan_half_the_growth_is_tried(faked):
+    faked["rounds"] = [[1.4] + GEN5, None, [6.0] + [v + 4.6 for v in GEN5]]
     res = _run()
+    assert faked["margins"] == [2.0, pytest.approx(6.1), pytest.approx(4.1)]   # 2 + 4.1, then 2 + 2.1
+    assert res.tail_met and res.mission.plan.n == 3 and res.margins_m == (pytest.approx(4.1),)
+
+
+def test_when_no_growth_for_the_tail_gives_a_plan_the_all_clear_mission_is_kept(faked):
+    faked["rounds"] = [[1.4] + GEN5] + [None] * 7
+    res = _run()
+    assert faked["margins"] == [2.0] + [pytest.approx(2.0 + d) for d in (4.1, 2.1, 1.1, 0.6, 0.3, 0.2, 0.1)]
     assert res.mission.plan.n == 1 and res.margins_m == (2.0,) and not res.tail_met and res.chosen == 0
     assert res.scenario.margin_of(0) == 2.0
 
