@@ -15,7 +15,8 @@ when it is nearer than ``FINAL_SHARE × ahead``; its horizon is the steps to tha
 route's rest at the needed speed, at most ``WINDOW_S × WINDOW_SLACK``), the real goal's window takes every step
 left (so the padding after arrival is the planner's own, checked against the obstacles).  Its obstacles are
 every box and solid whose grown bounding box meets the window's reach box (``forward_bounds``: the per-axis
-limits from the window's start over its horizon, and between the steps: the reach grows monotonically).  It is
+limits from the window's start over its horizon, padded by 1 m + a_max·dt²/2 for what lies between the steps,
+``REACH_PAD_M``).  It is
 planned by ``mavplan.plan.solve.plan`` (``window="plan"``, the whole solid pipeline with a short limit) or by the
 restriction of ``prism_bounds.box_plan`` (``window="boxes"``, faster, more conservative), and verified again.
 
@@ -82,7 +83,9 @@ WAYPOINT_CLEAR_M = 3.0
 WAYPOINT_RANGE = (0.5, 1.25)
 """The share of the look-ahead a waypoint may be moved to, nearest the full look-ahead first."""
 REACH_PAD_M = 1.0
-"""A window keeps the obstacles within this of its reach box too (metres)."""
+"""A window keeps the obstacles within this (metres) plus a_max·dt²/2 per axis of its reach box too: the box
+holds the steps' reach; an arc between two steps, or a step of a profile that reaches V_max inside a step, gets
+at most a_max·dt²/2 beyond it (the continuous-time reach is convex in t, so its extremes are at the steps)."""
 WINDOWS = ("auto", "boxes", "plan")
 AUTO_BOXES_SHARE = 0.5
 """Share of a window's time limit the restriction gets first in ``window="auto"``."""
@@ -161,8 +164,9 @@ def window_scenario(scenario: Scenario, grown: Grown, pos_m: np.ndarray, vel_m_s
                   goal_pos_m=tuple(map(float, goal_m)),
                   planner=replace(pl, horizon_s=n_steps * pl.dt_s, predict_initial_state=False))
     reach = forward_bounds(sub)
-    lo = np.min(reach.pos_lo_m, axis=0) - REACH_PAD_M
-    hi = np.max(reach.pos_hi_m, axis=0) + REACH_PAD_M
+    pad = REACH_PAD_M + 0.5 * np.asarray(scenario.vehicle.a_max_m_s2, float) * pl.dt_s ** 2
+    lo = np.min(reach.pos_lo_m, axis=0) - pad
+    hi = np.max(reach.pos_hi_m, axis=0) + pad
     meets = np.all((grown.hi > lo) & (grown.lo < hi), axis=1)
     boxes = sorted({key[1] for key, m in zip(grown.keys, meets) if m and key[0] == "box"})
     solids = sorted({key[1] for key, m in zip(grown.keys, meets) if m and key[0] == "piece"})

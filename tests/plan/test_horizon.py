@@ -105,3 +105,20 @@ def test_the_route_measures_and_projects_along_its_polyline() -> None:
     np.testing.assert_allclose(r.at(25.0), [15.0, 20.0, 0.0])
     np.testing.assert_allclose(r.at(99.0), [30.0, 40.0, 10.0])
     assert r.project(np.array([31.0, 41.0, 5.0])) == pytest.approx(55.0)
+
+
+def test_a_window_without_a_plan_flies_the_last_window_to_its_waypoint_and_goes_on(monkeypatch) -> None:  # noqa: ANN001
+    scn = _scenario()
+    real = horizon.solve_window
+    calls: list[str] = []
+
+    def failing_second(sub, limit, window="auto"):  # noqa: ANN001, ANN202 - solve_window's signature
+        calls.append(sub.name)
+        if sub.name.endswith("window 2") and calls.count(sub.name) <= 2:  # both look-aheads of the 2nd window fail
+            return None
+        return real(sub, limit, window)
+
+    monkeypatch.setattr(horizon, "solve_window", failing_second)
+    traj = horizon.receding_plan(scn, 20.0)
+    assert traj is not None and calls.count(f"{scn.name} window 2") == 3  # planned again after the backup
+    _check_safe(scn, traj)
