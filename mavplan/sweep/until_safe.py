@@ -22,8 +22,9 @@ Z = 2.33 is the normal's 1-in-100 flight: with t_b ≥ the floor an unseen fligh
 floor/σ) < 1 %.  Median and MAD, not mean and std: a few flights on other paths far from the obstacle move them by
 at most one order statistic each, where one flight 40 m out multiplies the std.  The whole sample's spread, not
 only its lowest order statistics: gen-5's five lowest (1.17–1.64 m) were a tight lucky draw (no seed had wind from
-170–243°, where the unseen entries were), and a lower-half normal fit or the least minus a spread of the lowest
-order statistics put its 1-in-100 flight at +0.6–0.7 m: no growth, 8/100 unseen entries.
+170–243°, where the unseen entries were): a normal fit of the lower half (Blom scores) puts its 1-in-100 flight at
++0.26 m (no growth, 8/100 unseen entries), an exponential tail over the 5 lowest at −0.78 m (1.3 m of growth,
+while 2 of those 100 unseen flights went deeper than 1.3 m).
 Obstacles no flight came within ``APPROACH_M`` of are not fitted: their spread measures flights on paths far from
 them, not excursions a margin cures (paper-2-fw's obstacle-3: least clearances 17–88 m, mean − 2.33·std −3.0 m;
 under that rule its margin grew 9.1 → 30.1 m over six rounds with identical flights, the plan far from it, until
