@@ -5,20 +5,26 @@ within its horizon, padded after arrival as the planner pads: the last window ru
 passed ``mavplan.plan.verify.verify`` against every real shape and the envelope, or None.
 
 **The route.**  ``mavplan.plan.visibility.shortest_path`` among the grown pieces, coarse (``GUIDE_SPACING_M``
-between the nodes on the edges, at most ``GUIDE_MAX_NODES`` nodes: ≤ 2 s on the 200-obstacle cities), else the
-straight line when even the corners are too many.  No route (the goal walled in): None at once.
+between the nodes on the edges, at most ``GUIDE_MAX_NODES`` nodes: ≤ 2 s on the 200-obstacle cities), first
+below ``FLAT_ABOVE_M`` above the start's and the goal's height (round tall buildings, not over them), else in
+the whole space; the straight line when even the corners are too many.  No route (the goal walled in): None.
 
 **A window** from the current state (p, v) at step k: a sub-scenario (``dataclasses.replace``) with that start
-(``predict_initial_state`` off: it is step k itself), goal the route's point ``ahead`` metres further along
-it, ``ahead = WINDOW_S ×`` max(|v|, the speed the rest of the route needs in the steps left), or the real goal
-when it is nearer than ``FINAL_SHARE × ahead``; its horizon is the steps to that point on the schedule (the
-route's rest at the needed speed, at most ``WINDOW_S × WINDOW_SLACK``), the real goal's window takes every step
-left (so the padding after arrival is the planner's own, checked against the obstacles).  Its obstacles are
-every box and solid whose grown bounding box meets the window's reach box (``forward_bounds``: the per-axis
-limits from the window's start over its horizon, padded by 1 m + a_max·dt²/2 for what lies between the steps,
-``REACH_PAD_M``).  It is
-planned by ``mavplan.plan.solve.plan`` (``window="plan"``, the whole solid pipeline with a short limit) or by the
-restriction of ``prism_bounds.box_plan`` (``window="boxes"``, faster, more conservative), and verified again.
+(``predict_initial_state`` off: it is step k itself) and as goal a *waypoint* on the route about ``WINDOW_S``
+of flight ahead, at max(|v|, the speed the route's rest needs in the steps left): a whole number of steps at
+that speed along the route (where the route runs along the velocity, flying on reaches it at a step, at no
+cost), moved within ``WAYPOINT_RANGE`` of that until it is ``WAYPOINT_CLEAR_M`` outside every grown piece's
+bounding box (the route hugs the grown corners; a waypoint there makes the window pass through a corner, or
+lies inside the box ``box_plan`` puts round the piece).  Its horizon: the steps to the waypoint on the schedule
+(its route distance at the needed speed, at most ``WINDOW_SLACK × WINDOW_S``).  Once the route's rest is below
+``FINAL_SHARE`` × the look-ahead, the goal is the real goal and the horizon every step left (so the steps after
+arrival are the planner's own, checked against the obstacles).  Its obstacles: every box and solid whose grown
+bounding box meets the window's reach box (``forward_bounds``: the per-axis limits from the window's start over
+its horizon, padded by ``REACH_PAD_M`` + a_max·dt²/2 for what lies between the steps).  It is planned
+(``solve_window``) by the restriction ``prism_bounds.box_plan`` (``window="boxes"``), by ``solve.plan`` (the
+whole solid pipeline with a short limit, ``"plan"``), or the first then, when it has none, the second
+(``"auto"``, the default), with ``WINDOW_LIMIT_S`` at most (the goal's window: the time left, half of it when a
+shorter window could follow), and verified again.
 
 **Safety of the joined plan.**  A window's plan is verified against the obstacles it was given, and those are
 all the obstacles any trajectory of that window can touch (at a step or between two), so the committed prefix
@@ -66,6 +72,9 @@ GUIDE_SPACING_M = 50.0
 """Node spacing of the route's visibility graph (metres): a guide, not a reference length."""
 GUIDE_MAX_NODES = 3000
 """Nodes per search round of the route's graph (its spacing doubles above)."""
+FLAT_ABOVE_M = 1.0
+"""The route is first sought below this far above the higher of the start and the goal (metres): climbing over
+a roof the route would take needs more than a fixed-wing's climb rate (city-corner: 55 m in 95 m at 15 m/s)."""
 WINDOW_S = 30.0
 """Look-ahead of a window in seconds of flight at the current (or the needed) speed."""
 WINDOW_SLACK = 1.5
@@ -125,13 +134,22 @@ class Route:
 
 
 def route(scenario: Scenario) -> Route | None:
-    """The route guiding the windows (module docstring); None when the visibility graph has no path."""
+    """The route guiding the windows (module docstring): first within the height band of the start and the goal
+    (the ceiling lowered to ``FLAT_ABOVE_M`` above the higher; over low roofs still), else in the whole space;
+    None when the visibility graph has no path at all."""
     start, goal = np.asarray(scenario.start_pos_m, float), np.asarray(scenario.goal_pos_m, float)
-    try:
-        path = shortest_path(scenario, spacing_m=GUIDE_SPACING_M, max_nodes=GUIDE_MAX_NODES)
-    except InputError:  # too many corners for the cap: the straight line (windows then go round what is on it)
-        return Route.through(np.vstack([start, goal]))
-    return None if path is None else Route.through(path.points_m)
+    pl = scenario.planner
+    top = max(start[2], goal[2]) + FLAT_ABOVE_M
+    flat = replace(scenario, planner=replace(pl, ceiling_z_m=top if pl.ceiling_z_m is None else min(pl.ceiling_z_m,
+                                                                                                     top)))
+    for scn in (flat, scenario):
+        try:
+            path = shortest_path(scn, spacing_m=GUIDE_SPACING_M, max_nodes=GUIDE_MAX_NODES)
+        except InputError:  # too many corners for the cap: the straight line (the windows go round what is on it)
+            return Route.through(np.vstack([start, goal]))
+        if path is not None:
+            return Route.through(path.points_m)
+    return None
 
 
 def waypoint(guide: Route, grown: Grown, from_m: float, step_m: float, steps: int) -> float:
@@ -233,17 +251,20 @@ def receding_plan(scenario: Scenario, time_limit_s: float, progress: Progress | 
                 goal = guide.at(goal_s)
             steps = n - k if final else min(n - k, max(1, math.ceil((goal_s - s_m) / max(need, 1e-3) / dt)),
                                             math.ceil(WINDOW_SLACK * WINDOW_S * shrink / dt))
+            if final and shrink < 1.0:
+                break  # the goal's window again: it had its time
             left = deadline - time.monotonic()
             windows_left = max(1, math.ceil(rest_m / max(COMMIT_SHARE * ahead, 1e-3)))
-            limit = min(WINDOW_LIMIT_S, max(MIN_WINDOW_LIMIT_S, left / (windows_left + 1)), left)
+            if final:  # the last window: the time left, half of it when a shorter window could follow
+                limit = left * (0.5 if rest_m > FINAL_SHARE * ahead * 0.5 else 1.0)
+            else:
+                limit = min(WINDOW_LIMIT_S, max(MIN_WINDOW_LIMIT_S, left / (windows_left + 1)), left)
             if limit <= 0:
                 return None
             sub = window_scenario(scenario, grown, p, v, goal, steps, f"{scenario.name} window {count + 1}")
             traj = solve_window(sub, limit, window)
             if traj is not None:
                 done = _Window(traj, k, goal_s)
-                break
-            if final:
                 break
         if done is None:
             if backup is None:
