@@ -249,8 +249,10 @@ POLISH_S = 1.2
 """... and each polish of a plan (a homotopy that needs longer rarely ends cheap)."""
 
 
+SINK_RELAXED_SHARE = 0.6
+"""With a speed-dependent sink limit, the share of the time the relaxation without the line may use first ..."""
 SINK_SHARE = 0.8
-"""With a speed-dependent sink limit, the share of the time its restriction to the line's least value may use
+"""... then the share of the time left its restriction to the line's least value may use
 (``sink_restricted`` at airspeed_min: paper-2-fw with obstacle-1's margin at 10.5 m had a plan within 0.7 % in
 9.6 s of 15; restricted to the start's speed 16.2 m/s none in 15 s, and the search of the line without a plan to
 start from none in 60 s; at 0.6 paper-2-fw had no plan in 10 s at load 3-5) ..."""
@@ -301,8 +303,42 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, **kw
                    lower_bound=max(rest.lower_bound, free.lower_bound))  # both bound the problem
 
 
+def sink_ok(scenario: Scenario, acc: np.ndarray) -> bool:
+    """True when the plan of accelerations (N, 3) sinks at no step faster than the vehicle's line allows at that
+    step's horizontal speed (``Vehicle.sink_limit_m_s``)."""
+    _, vel = integrate(scenario, acc)
+    veh = scenario.vehicle
+    return all(-float(v[2]) <= veh.sink_limit_m_s(float(np.hypot(v[0], v[1]))) * (1 + 1e-6) + 1e-9 for v in vel[1:])
+
+
 def _sink_search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, **kw) -> branch.SearchResult:  # noqa: ANN003
-    """``search`` with a speed-dependent sink limit: the restriction first, then the model from its plan."""
+    """``search`` with a speed-dependent sink limit: first the relaxation without the line (the constant top
+    sink_rate_max): when its plan keeps the line it solves the problem, with its bound (the line does not bind:
+    paper-1-fw / paper-2-fw sink at most 0.36 m/s); else the restriction, then the model from its plan, the
+    relaxation's bound kept (it bounds the problem)."""
+    t0 = time.monotonic()
+    loose_sc = replace(scenario, vehicle=replace(scenario.vehicle, sink_rate_at_airspeed_min_m_s=None))
+    loose = search(loose_sc, steps, SINK_RELAXED_SHARE * time_limit_s, **kw)
+    if loose.acc is not None and sink_ok(scenario, loose.acc):
+        left = time_limit_s - (time.monotonic() - t0)
+        if loose.proven or left <= 0:
+            return replace(loose, time_s=time.monotonic() - t0)
+        more = search(loose_sc, steps, left, **{**kw, "incumbent": (loose.acc, int(loose.arrival_step))})
+        best = more if more.acc is not None and more.objective < loose.objective and sink_ok(scenario, more.acc) \
+            else loose
+        proven = more.proven and (best is more or more.objective >= loose.objective * (1 - 1e-9))
+        return replace(best, lower_bound=max(loose.lower_bound, more.lower_bound), proven=proven,
+                       nodes=loose.nodes + more.nodes, time_s=time.monotonic() - t0)
+    if loose.proven and loose.acc is None:
+        return loose  # infeasible without the line: infeasible with it
+    rest = _sink_restricted_search(scenario, steps, max(time_limit_s - (time.monotonic() - t0), 0.0), **kw)
+    return replace(rest, time_s=time.monotonic() - t0, nodes=rest.nodes + loose.nodes,
+                   lower_bound=max(rest.lower_bound, loose.lower_bound))  # both bound the problem
+
+
+def _sink_restricted_search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float,
+                            **kw) -> branch.SearchResult:  # noqa: ANN003
+    """The restriction to the line's least value first, then the model from its plan."""
     t0 = time.monotonic()
     share = SINK_SHARE if env.limits(scenario).along else SINK_SHARE_NO_ALONG
     first = search(sink_restricted(scenario, float(scenario.vehicle.airspeed_min_m_s)), steps,
