@@ -1,7 +1,7 @@
 """Receding-horizon first plan against the current first plan and the final plan, on bench/world.py's cities.
 
     nice python bench/horizon.py [--sizes 20,50,100,200] [--spans-km 1,3] [--seeds 1] [--time-limit 60]
-                                 [--first-limit 15] [--final] [--envelope both|no|only] [--window auto]
+                                 [--first-limit 15] [--final] [--envelope both|no|only] [--window auto|boxes|plan]
 
 Per city (``world.make_city``; with the envelope: ``aircraft = "mpuav"`` in ``[vehicle]``), in one run: the
 time to the receding plan (``mavplan.plan.horizon.receding_plan`` with ``--time-limit``) and its cost Σ|a|, the
@@ -41,6 +41,10 @@ def _timed(fn, scen) -> tuple[float, float | None]:  # noqa: ANN001 - a planner 
     return wall, (traj.objective if traj is not None and verify.verify(scen, traj).ok else None)
 
 
+def _window_plan(scen, time_limit_s: float):  # noqa: ANN001, ANN202 - a window's Scenario -> Trajectory
+    return plan(scen, time_limit_s=time_limit_s, quiet=True)
+
+
 def _ratio(a: float | None, b: float | None) -> str:
     return "-" if a is None or b is None or b <= 1e-9 else f"{a / b:.2f}"
 
@@ -58,7 +62,8 @@ def main() -> None:
     ap.add_argument("--first-limit", type=float, default=15.0)
     ap.add_argument("--final", action="store_true", help="also solve.plan (the whole pipeline), without envelope")
     ap.add_argument("--envelope", choices=("both", "no", "only"), default="both")
-    ap.add_argument("--window", default="auto")
+    ap.add_argument("--window", choices=("auto", "boxes", "plan"), default="auto",
+                    help="a window: box_plan then solve.plan (auto), box_plan alone, solve.plan alone")
     args = ap.parse_args()
     envs = {"both": (False, True), "no": (False,), "only": (True,)}[args.envelope]
     print(f"{'city':24} {'N':>4} | {'rh s':>6} {'rh cost':>8} | {'first s':>7} {'cost':>8} {'c/1st':>6} "
@@ -72,7 +77,9 @@ def main() -> None:
                         data["vehicle"]["aircraft"] = "mpuav"
                         data["name"] += "-fw"
                     scen = scenario_from_dict(data, source=data["name"])
-                    rh_s, rh = _timed(lambda s: receding_plan(s, args.time_limit, window=args.window), scen)
+                    rh_s, rh = _timed(lambda s: receding_plan(s, args.time_limit, planner=None if args.window == "boxes"
+                                                              else _window_plan, boxes_first=args.window != "plan"),
+                                      scen)
                     first_s, first = _timed(lambda s: box_plan(s, args.first_limit), scen)
                     fin_s, fin = None, None
                     if args.final and not env:

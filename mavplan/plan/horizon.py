@@ -21,9 +21,9 @@ lies inside the box ``box_plan`` puts round the piece).  Its horizon: the steps 
 arrival are the planner's own, checked against the obstacles).  Its obstacles: every box and solid whose grown
 bounding box meets the window's reach box (``forward_bounds``: the per-axis limits from the window's start over
 its horizon, padded by ``REACH_PAD_M`` + a_max·dt²/2 for what lies between the steps).  It is planned
-(``solve_window``) by the restriction ``prism_bounds.box_plan`` (``window="boxes"``), by ``solve.plan`` (the
-whole solid pipeline with a short limit, ``"plan"``), or the first then, when it has none, the second
-(``"auto"``, the default), with ``WINDOW_LIMIT_S`` at most (the goal's window: the time left, half of it when a
+(``solve_window``) by the restriction ``prism_bounds.box_plan``, then, when that has no plan and a ``planner`` is
+given (e.g. ``solve.plan``, the whole solid pipeline with a short limit), by it (``boxes_first=False``: by it
+alone), with ``WINDOW_LIMIT_S`` at most (the goal's window: the time left, half of it when a
 shorter window could follow), and verified again.
 
 **Safety of the joined plan.**  A window's plan is verified against the obstacles it was given, and those are
@@ -55,13 +55,14 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, replace
+from typing import Callable
 
 import numpy as np
 
 from mavplan.core.scenario import Scenario
 from mavplan.core.trajectory import Trajectory, integrate
 from mavplan.errors import InputError, MavplanError
-from mavplan.plan import solve, verify
+from mavplan.plan import verify
 from mavplan.plan.boxes import Progress
 from mavplan.plan.bounds import forward_bounds, initial_state
 from mavplan.plan.prism_bounds import box_plan
@@ -95,9 +96,8 @@ REACH_PAD_M = 1.0
 """A window keeps the obstacles within this (metres) plus a_max·dt²/2 per axis of its reach box too: the box
 holds the steps' reach; an arc between two steps, or a step of a profile that reaches V_max inside a step, gets
 at most a_max·dt²/2 beyond it (the continuous-time reach is convex in t, so its extremes are at the steps)."""
-WINDOWS = ("auto", "boxes", "plan")
 AUTO_BOXES_SHARE = 0.5
-"""Share of a window's time limit the restriction gets first in ``window="auto"``."""
+"""Share of a window's time limit the restriction gets first when a window ``planner`` follows it."""
 
 
 @dataclass(frozen=True)
@@ -192,17 +192,23 @@ def window_scenario(scenario: Scenario, grown: Grown, pos_m: np.ndarray, vel_m_s
                    solids=tuple(scenario.solids[s] for s in solids))
 
 
-def solve_window(sub: Scenario, time_limit_s: float, window: str = "auto") -> Trajectory | None:
-    """A verified plan of the window ``sub`` within ``time_limit_s``, or None when it has none in time.
-    ``window``: "boxes" the restriction ``box_plan``; "plan" the planner ``solve.plan``; "auto" the first, and
-    when it has no plan the second with the time left (``AUTO_BOXES_SHARE`` of it for the first)."""
+WindowPlanner = Callable[[Scenario, float], Trajectory]
+"""A planner of one window: (sub-scenario, time limit s) → a plan, raising ``MavplanError`` when it has none;
+e.g. ``lambda s, t: solve.plan(s, t, quiet=True)`` (passed in: this module is below ``solve`` and ``prisms``)."""
+
+
+def solve_window(sub: Scenario, time_limit_s: float, planner: WindowPlanner | None = None,
+                 boxes_first: bool = True) -> Trajectory | None:
+    """A verified plan of the window ``sub`` within ``time_limit_s``, or None when it has none in time: the
+    restriction ``box_plan`` (``boxes_first``; all the time without ``planner``, else ``AUTO_BOXES_SHARE`` of
+    it), then, when it has no plan, ``planner`` with the time left."""
     t_end = time.monotonic() + time_limit_s
     traj = None
-    if window in ("boxes", "auto"):
-        traj = box_plan(sub, time_limit_s * (AUTO_BOXES_SHARE if window == "auto" else 1.0))
-    if traj is None and window in ("plan", "auto") and t_end - time.monotonic() > 0.05:
+    if boxes_first or planner is None:
+        traj = box_plan(sub, time_limit_s * (AUTO_BOXES_SHARE if planner is not None else 1.0))
+    if traj is None and planner is not None and t_end - time.monotonic() > 0.05:
         try:
-            traj = solve.plan(sub, t_end - time.monotonic(), quiet=True)
+            traj = planner(sub, t_end - time.monotonic())
         except MavplanError:
             return None
     return traj if traj is not None and verify.verify(sub, traj).ok else None
@@ -218,11 +224,11 @@ class _Window:
 
 
 def receding_plan(scenario: Scenario, time_limit_s: float, progress: Progress | None = None,
-                  lower_bound: float | None = None, *, window: str = "auto") -> Trajectory | None:
+                  lower_bound: float | None = None, *, planner: WindowPlanner | None = None,
+                  boxes_first: bool = True) -> Trajectory | None:
     """A verified plan of ``scenario`` from receding windows (module docstring), or None; ``progress`` prints
-    ``horizon k of n: cost …, gap …`` per window; ``lower_bound`` (Σ|a|) is what the gap is measured to."""
-    if window not in WINDOWS:
-        raise MavplanError(f"receding_plan: window must be one of {', '.join(WINDOWS)}, got {window!r}")
+    ``horizon k of n: cost …, gap …`` per window; ``lower_bound`` (Σ|a|) is what the gap is measured to;
+    ``planner`` and ``boxes_first``: how a window is planned (``solve_window``)."""
     t0 = time.monotonic()
     deadline = t0 + time_limit_s
     pl = scenario.planner
@@ -262,7 +268,7 @@ def receding_plan(scenario: Scenario, time_limit_s: float, progress: Progress | 
             if limit <= 0:
                 return None
             sub = window_scenario(scenario, grown, p, v, goal, steps, f"{scenario.name} window {count + 1}")
-            traj = solve_window(sub, limit, window)
+            traj = solve_window(sub, limit, planner, boxes_first)
             if traj is not None:
                 done = _Window(traj, k, goal_s)
                 break

@@ -11,6 +11,7 @@ from mavplan.core.scenario import envelope_problem, scenario_from_dict
 from mavplan.plan import horizon, verify
 from mavplan.plan.boxes import Progress
 from mavplan.plan.prism_lazy import Grown
+from mavplan.plan.solve import plan
 
 LEG = {  # a 600 m leg east at 30 m among polygons (an L, a U, a rotated square), a cylinder and a box
     "name": "leg-600",
@@ -55,11 +56,16 @@ def _check_safe(scn, traj) -> None:  # noqa: ANN001
     assert traj.objective == pytest.approx(float(np.sum(np.abs(traj.acc_m_s2))))
 
 
-@pytest.mark.parametrize("window", ["auto", "boxes", "plan"])
-def test_the_receding_plan_of_a_600_m_leg_is_verified_and_arrives(window, capsys) -> None:  # noqa: ANN001
+def _solve(sub, time_limit_s):  # noqa: ANN001, ANN202 - a window planner: Scenario, s -> Trajectory
+    return plan(sub, time_limit_s, quiet=True)
+
+
+@pytest.mark.parametrize("planner, boxes_first", [(None, True), (_solve, True), (_solve, False)])
+def test_the_receding_plan_of_a_600_m_leg_is_verified_and_arrives(planner, boxes_first, capsys) -> None:  # noqa: ANN001
     scn = _scenario()
     assert horizon.route(scn).length_m > 600.0  # the straight line is blocked: the route bends round the shapes
-    traj = horizon.receding_plan(scn, 20.0, Progress(False, "t: "), lower_bound=0.5, window=window)
+    traj = horizon.receding_plan(scn, 20.0, Progress(False, "t: "), lower_bound=0.5, planner=planner,
+                                   boxes_first=boxes_first)
     assert traj is not None
     _check_safe(scn, traj)
     assert np.max(np.abs(traj.pos_m[:, 1])) > 5.0  # it went round (the straight line cuts the mast and the U)
@@ -112,11 +118,12 @@ def test_a_window_without_a_plan_flies_the_last_window_to_its_waypoint_and_goes_
     real = horizon.solve_window
     calls: list[str] = []
 
-    def failing_second(sub, limit, window="auto"):  # noqa: ANN001, ANN202 - solve_window's signature
+    def failing_second(sub, limit, planner=None, boxes_first=True):  # noqa: ANN001, ANN202 - solve_window's
+        # signature
         calls.append(sub.name)
         if sub.name.endswith("window 2") and calls.count(sub.name) <= 2:  # both look-aheads of the 2nd window fail
             return None
-        return real(sub, limit, window)
+        return real(sub, limit, planner, boxes_first)
 
     monkeypatch.setattr(horizon, "solve_window", failing_second)
     traj = horizon.receding_plan(scn, 20.0)
