@@ -5,9 +5,10 @@ within its horizon, padded after arrival as the planner pads: the last window ru
 passed ``mavplan.plan.verify.verify`` against every real shape and the envelope, or None.
 
 **The route.**  ``mavplan.plan.visibility.shortest_path`` among the grown pieces, coarse (``GUIDE_SPACING_M``
-between the nodes on the edges, at most ``GUIDE_MAX_NODES`` nodes: ≤ 2 s on the 200-obstacle cities), first
-below ``FLAT_ABOVE_M`` above the start's and the goal's height (round tall buildings, not over them), else in
-the whole space; the straight line when even the corners are too many.  No route (the goal walled in): None.
+between the nodes on the edges, at most ``GUIDE_MAX_NODES`` nodes: ≤ 2 s on the 200-obstacle cities); when it
+climbs or sinks faster than the envelope allows, again below ``FLAT_ABOVE_M`` above the start's and the goal's
+height (round tall buildings, not over them); the straight line when even the corners are too many.  No route
+(the goal walled in): None.
 
 **A window** from the current state (p, v) at step k: a sub-scenario (``dataclasses.replace``) with that start
 (``predict_initial_state`` off: it is step k itself) and as goal a *waypoint* on the route about ``WINDOW_S``
@@ -74,8 +75,9 @@ GUIDE_SPACING_M = 50.0
 GUIDE_MAX_NODES = 3000
 """Nodes per search round of the route's graph (its spacing doubles above)."""
 FLAT_ABOVE_M = 1.0
-"""The route is first sought below this far above the higher of the start and the goal (metres): climbing over
-a roof the route would take needs more than a fixed-wing's climb rate (city-corner: 55 m in 95 m at 15 m/s)."""
+"""A route too steep for the vehicle is sought again below this far above the higher of the start and the goal
+(metres): climbing over a roof may need more than a fixed-wing's climb rate (city-corner: 55 m in 95 m at
+15 m/s, every window to it failed)."""
 WINDOW_S = 30.0
 """Look-ahead of a window in seconds of flight at the current (or the needed) speed."""
 WINDOW_SLACK = 1.5
@@ -134,22 +136,40 @@ class Route:
 
 
 def route(scenario: Scenario) -> Route | None:
-    """The route guiding the windows (module docstring): first within the height band of the start and the goal
-    (the ceiling lowered to ``FLAT_ABOVE_M`` above the higher; over low roofs still), else in the whole space;
-    None when the visibility graph has no path at all."""
+    """The route guiding the windows (module docstring): the visibility graph's shortest path, or, when that
+    climbs or sinks faster than the vehicle can (``_too_steep``), the one within the height band of the start and
+    the goal (the ceiling lowered to ``FLAT_ABOVE_M`` above the higher) when there is one; None when the graph has
+    no path at all."""
     start, goal = np.asarray(scenario.start_pos_m, float), np.asarray(scenario.goal_pos_m, float)
     pl = scenario.planner
     top = max(start[2], goal[2]) + FLAT_ABOVE_M
     flat = replace(scenario, planner=replace(pl, ceiling_z_m=top if pl.ceiling_z_m is None else min(pl.ceiling_z_m,
                                                                                                      top)))
-    for scn in (flat, scenario):
+    best = None
+    for scn in (scenario, flat):
         try:
             path = shortest_path(scn, spacing_m=GUIDE_SPACING_M, max_nodes=GUIDE_MAX_NODES)
         except InputError:  # too many corners for the cap: the straight line (the windows go round what is on it)
-            return Route.through(np.vstack([start, goal]))
-        if path is not None:
-            return Route.through(path.points_m)
-    return None
+            return best or Route.through(np.vstack([start, goal]))
+        if path is None:
+            return best
+        best = Route.through(path.points_m)
+        if not _too_steep(scenario, best):
+            return best
+    return best
+
+
+def _too_steep(scenario: Scenario, guide: Route) -> bool:
+    """True when a leg of ``guide`` climbs faster than ``vehicle.climb_rate_max_m_s`` or sinks faster than
+    ``sink_rate_max_m_s`` flown at the start's horizontal speed (at least ``airspeed_min_m_s``)."""
+    veh = scenario.vehicle
+    if veh.climb_rate_max_m_s is None and veh.sink_rate_max_m_s is None:
+        return False
+    speed = max(float(np.hypot(*scenario.start_vel_m_s[:2])), veh.airspeed_min_m_s or 0.0, 1e-3)
+    d = np.diff(guide.points_m, axis=0)
+    rate = d[:, 2] * speed / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
+    return bool((veh.climb_rate_max_m_s is not None and np.any(rate > veh.climb_rate_max_m_s)) or
+                (veh.sink_rate_max_m_s is not None and np.any(-rate > veh.sink_rate_max_m_s)))
 
 
 def waypoint(guide: Route, grown: Grown, from_m: float, step_m: float, steps: int) -> float:
