@@ -24,8 +24,8 @@ bounding box meets the window's reach box (``forward_bounds``: the per-axis limi
 its horizon, padded by ``REACH_PAD_M`` + a_max·dt²/2 for what lies between the steps).  It is planned
 (``solve_window``) by the restriction ``prism_bounds.box_plan``, then, when that has no plan and a ``planner`` is
 given (e.g. ``solve.plan``, the whole solid pipeline with a short limit), by it (``boxes_first=False``: by it
-alone), with ``WINDOW_LIMIT_S`` at most (the goal's window: the time left, half of it when a
-shorter window could follow), and verified again.
+alone), with ``WINDOW_LIMIT_S`` at most (the goal's window: the time left, at most ``FINAL_LIMIT_S`` after the
+first window, half of it when a shorter window could follow), and verified again.
 
 **Safety of the joined plan.**  A window's plan is verified against the obstacles it was given, and those are
 all the obstacles any trajectory of that window can touch (at a step or between two), so the committed prefix
@@ -88,6 +88,9 @@ FINAL_SHARE = 1.5
 """The real goal is the window's goal once the route's rest is below this × the look-ahead."""
 WINDOW_LIMIT_S = 4.0
 """Time limit of one window's solve (seconds), at most; less when the time left is short."""
+FINAL_LIMIT_S = 8.0
+"""Time limit of the goal's window (seconds) when it is not the whole problem (city-200-1km-s2: its restriction
+had no plan at once and ``solve.plan`` took the 29 s left without one; the shorter window then took 0.05 s)."""
 MIN_WINDOW_LIMIT_S = 0.3
 """Least time limit given to one window's solve (seconds)."""
 WAYPOINT_CLEAR_M = 3.0
@@ -281,8 +284,9 @@ def receding_plan(scenario: Scenario, time_limit_s: float, progress: Progress | 
                 break  # the goal's window again: it had its time
             left = deadline - time.monotonic()
             windows_left = max(1, math.ceil(rest_m / max(COMMIT_SHARE * ahead, 1e-3)))
-            if final:  # the last window: the time left, half of it when a shorter window could follow
-                limit = left * (0.5 if rest_m > FINAL_SHARE * ahead * 0.5 else 1.0)
+            if final:  # the last window: the time left (at most FINAL_LIMIT_S after the first window), half of
+                limit = left * (0.5 if rest_m > FINAL_SHARE * ahead * 0.5 else 1.0)  # it when a shorter one can follow
+                limit = limit if k == 0 else min(limit, FINAL_LIMIT_S)
             else:
                 limit = min(WINDOW_LIMIT_S, max(MIN_WINDOW_LIMIT_S, left / (windows_left + 1)), left)
             if limit <= 0:
