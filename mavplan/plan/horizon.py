@@ -49,6 +49,19 @@ n re-estimated from the route's rest and the distance committed per window so fa
 the window's uncommitted rest plus the cost per route metre so far times the route beyond the waypoint, G the
 gap to ``lower_bound`` when one is given (else ``-``).  The returned plan's ``mip_gap`` is its gap to
 ``lower_bound`` (NaN without one: nothing is proved), status ``feasible``.
+
+**Figures** (commit efeadb1; ``nice python bench/horizon.py --seeds 3``; 12 cities per row: 20/50/100/200
+obstacles × seeds 1–3, ``-fw``: ``aircraft = "mpuav"``; medians; cost ratio over the cities where both planned;
+the first plan is ``box_plan`` with 15 s, its share of a 60 s plan; the table with ``solve.plan``'s final plan
+is in docs/world.md)::
+
+    group     receding s (max)   first s   first >= 11 s   first none   receding none   cost rh/first (range)
+    1 km         0.43 (29.4*)      0.96          1               0             0          1.17 (1.05-2.06)
+    3 km         0.19 (0.62)       1.12          3               0             0          1.25 (0.48-2.67)
+    1 km fw      2.25 (7.25)       6.75          6               1             0          1.09 (0.29-2.90)
+    3 km fw      0.24 (0.75)       6.60          6               1             0          1.02 (0.30-2.67)
+
+(*: before ``FINAL_LIMIT_S``; 9.7 s with it.)
 """
 
 from __future__ import annotations
