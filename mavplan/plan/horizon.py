@@ -50,7 +50,7 @@ the window's uncommitted rest plus the cost per route metre so far times the rou
 gap to ``lower_bound`` when one is given (else ``-``).  The returned plan's ``mip_gap`` is its gap to
 ``lower_bound`` (NaN without one: nothing is proved), status ``feasible``.
 
-**Figures** (commit efeadb1; ``nice python bench/horizon.py --seeds 3``; 12 cities per row: 20/50/100/200
+**Figures** (commit 859b413; ``nice python bench/horizon.py --seeds 3``; 12 cities per row: 20/50/100/200
 obstacles × seeds 1–3, ``-fw``: ``aircraft = "mpuav"``; medians; cost ratio over the cities where both planned;
 the first plan is ``box_plan`` with 15 s, its share of a 60 s plan; the table with ``solve.plan``'s final plan
 is in docs/world.md)::
