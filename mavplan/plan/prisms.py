@@ -1,8 +1,10 @@
 """Planning around polygon and cylinder obstacles (``Scenario.solids``): a safe first plan, polished, then HiGHS's
 MILP over the real faces with the obstacles generated lazily, each solve a proven lower bound.
 
-1. **A first plan** from the exact box search on a restriction (``prism_bounds.box_plan``: each piece replaced by
-   the box around it grown by the margin): safe for the real shapes (≤ ``WARM_FRACTION`` of the time limit).
+1. **A first plan**, the cheaper of a receding-horizon plan (``mavplan.plan.horizon``: windows along the
+   visibility-graph route, progress ``horizon k of n``; ≤ ``RECEDING_FRACTION`` of the time) and the exact box
+   search on a restriction (``prism_bounds.box_plan``: each piece replaced by the box around it grown by the
+   margin; ≤ ``WARM_FRACTION``): both safe for the real shapes.
 2. **A lower bound** from the exact box search on relaxations (``prism_bounds.lower_bound``: axis-aligned boxes
    inside the grown pieces, a staircase of slabs or one centred box; ≤ ``BOUND_FRACTION`` of the time).  When
    the first plan meets it, it is proven optimal at once.
@@ -29,6 +31,7 @@ from mavplan.core.scenario import Scenario, check_start_envelope
 from mavplan.core.trajectory import Trajectory
 from mavplan.errors import InfeasibleError, NoSolutionError, UnsafePlanError
 from mavplan.plan import boxes as solve, verify
+from mavplan.plan.horizon import receding_plan
 from mavplan.plan.prism_bounds import box_plan, box_plan_or_proof, lower_bound
 from mavplan.plan.prism_lazy import Grown, Rules, initial, lazy_solve, plan_points, subset_model
 from mavplan.plan.prism_polish import polish
@@ -36,6 +39,8 @@ from mavplan.plan.prism_polish import polish
 MAX_LAZY_ROUNDS = solve.MAX_LAZY_ROUNDS
 WARM_FRACTION = 0.25
 """Share of the time limit the first plan (around boxes that hold the pieces, by the exact box search) may take ..."""
+RECEDING_FRACTION = 0.15
+"""Share of the time limit the receding-horizon first plan may take (``_first_plan``)."""
 WARM_MAX_FRACTION = 0.6
 """... and, when it found none in that time, the share of the time it may have gone on to (``_first_plan``)."""
 BOUND_FRACTION = 0.25
@@ -77,14 +82,22 @@ def _polish(scenario: Scenario, steps: tuple[int, ...], grown: Grown, chosen: se
 
 
 def _first_plan(scenario: Scenario, time_limit_s: float, t0: float, progress: solve.Progress) -> Trajectory | None:
-    """The first safe plan: ``box_plan`` within ``WARM_FRACTION`` of the time; when it has none (and did not prove
-    there is none), once more until ``WARM_MAX_FRACTION`` of the time has gone, since without a plan the bound and
-    the lazy MILP have nothing to return (a fixed wing 520 m among 4 obstacles at 20 s under load: no plan at all)."""
+    """The first safe plan, the cheaper of two: the receding-horizon plan (``mavplan.plan.horizon``, windows along
+    the visibility-graph route, ≤ ``RECEDING_FRACTION`` of the time: ≤ 0.75 s on every 3 km city of
+    ``bench/horizon.py``, a plan in 48 of 48) and ``box_plan`` within ``WARM_FRACTION`` of the time (cheaper in
+    sparse cities, whose optimum drifts early, but 11-15 s on a third of them and no plan in 2).  When neither has
+    a plan (and the restriction was not proved to have none), ``box_plan`` once more until ``WARM_MAX_FRACTION``
+    of the time has gone: without a plan the bound and the lazy MILP have nothing to return."""
+    rh = receding_plan(scenario, RECEDING_FRACTION * time_limit_s, progress)
     warm, proved_none = box_plan_or_proof(scenario, WARM_FRACTION * time_limit_s)
     left = t0 + WARM_MAX_FRACTION * time_limit_s - time.monotonic()
-    if warm is None and not proved_none and left > 0:
+    if warm is None and rh is None and not proved_none and left > 0:
         progress.say(f"no plan around the boxes that hold the pieces yet; {left:.1f} s more", force=True)
         warm, _ = box_plan_or_proof(scenario, left)
+    if rh is not None:
+        progress.say(f"receding-horizon plan {rh.objective:.4f}", force=True)
+        if warm is None or rh.objective < warm.objective:
+            return rh
     return warm
 
 
@@ -109,7 +122,7 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
     warm = _first_plan(scenario, time_limit_s, t0, progress)
     if warm is not None:
         info["first_feasible_s"] = time.monotonic() - t0
-        progress.say(f"first plan {warm.objective:.4f}: around the boxes that hold the pieces", force=True)
+        progress.say(f"first plan {warm.objective:.4f}", force=True)
     lower = lower_bound(scenario, min(BOUND_FRACTION * time_limit_s, max(deadline - time.monotonic(), 0.01)))
     progress.say(f"lower bound {lower:.4f} (boxes inside the pieces)", force=True)
     if warm is not None and warm.objective <= lower * (1 + solve.MIP_REL_GAP) + 1e-9:
@@ -148,7 +161,7 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
                    solve_time_s=time.monotonic() - t0)
     verify.check(scenario, traj)
     if lazy.found_at is None:
-        info["method"] = "box search (first plan, polished)"
+        info["method"] = "first plan (receding horizon or box search), polished"
     progress.say(f"{traj.status}: cost {traj.objective:.4f}, bound {bound:.4f}, gap {gap:.2%} ({lazy.why})",
                  force=True)
     return done(traj)
