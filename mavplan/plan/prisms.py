@@ -81,7 +81,8 @@ def _polish(scenario: Scenario, steps: tuple[int, ...], grown: Grown, chosen: se
     return warm
 
 
-def _first_plan(scenario: Scenario, time_limit_s: float, t0: float, progress: solve.Progress) -> Trajectory | None:
+def _first_plan(scenario: Scenario, time_limit_s: float, t0: float, progress: solve.Progress,
+                info: dict) -> Trajectory | None:
     """The first safe plan, the cheaper of two: the receding-horizon plan (``mavplan.plan.horizon``, windows along
     the visibility-graph route, ≤ ``RECEDING_FRACTION`` of the time: ≤ 0.75 s on every 3 km city of
     ``bench/horizon.py``, a plan in 48 of 48) and ``box_plan`` within ``WARM_FRACTION`` of the time (cheaper in
@@ -89,6 +90,8 @@ def _first_plan(scenario: Scenario, time_limit_s: float, t0: float, progress: so
     a plan (and the restriction was not proved to have none), ``box_plan`` once more until ``WARM_MAX_FRACTION``
     of the time has gone: without a plan the bound and the lazy MILP have nothing to return."""
     rh = receding_plan(scenario, RECEDING_FRACTION * time_limit_s, progress)
+    if rh is not None:
+        info["first_feasible_s"] = time.monotonic() - t0  # the first plan there is (``stats``)
     warm, proved_none = box_plan_or_proof(scenario, WARM_FRACTION * time_limit_s)
     left = t0 + WARM_MAX_FRACTION * time_limit_s - time.monotonic()
     if warm is None and rh is None and not proved_none and left > 0:
@@ -119,9 +122,9 @@ def plan_with_solids(scenario: Scenario, time_limit_s: float = 60.0, quiet: bool
             stats(info)
         return traj
 
-    warm = _first_plan(scenario, time_limit_s, t0, progress)
+    warm = _first_plan(scenario, time_limit_s, t0, progress, info)
     if warm is not None:
-        info["first_feasible_s"] = time.monotonic() - t0
+        info.setdefault("first_feasible_s", time.monotonic() - t0)
         progress.say(f"first plan {warm.objective:.4f}", force=True)
     lower = lower_bound(scenario, min(BOUND_FRACTION * time_limit_s, max(deadline - time.monotonic(), 0.01)))
     progress.say(f"lower bound {lower:.4f} (boxes inside the pieces)", force=True)
