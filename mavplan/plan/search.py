@@ -210,6 +210,15 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
         return (lim.speed_min_xy_m_s is None
                 or float(np.max(env.sector_shortfall(lim, vel[:, :2], acc[:, :2]))) <= 1e-6)
 
+    def decided(r: tuple | None) -> tuple | None:
+        """A coupled LP's answer (cost, x), or None when it prunes the node: infeasible, or undecided by HiGHS
+        (then the search can no longer prove anything: ``unknown``)."""
+        nonlocal unknown
+        if r is not None and r[1] is None:
+            unknown = True
+            return None
+        return r
+
     def evaluate(K: int, lo: np.ndarray, hi: np.ndarray, sectors: tuple, parent: _Node | None,
                  redo: tuple[int, ...], new_sector: bool = False, zc: bool = False) -> _Node | None:
         """Solve the LPs of the axes ``redo`` (and the x/y LP when it is needed) of a node; None when pruned.
@@ -234,26 +243,18 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, *, r
                 unknown = True
                 return None
         if zc:
-            r = xyz_lp.relax(lo, hi, sectors)
-            if r is None:
+            xy = decided(xyz_lp.relax(lo, hi, sectors))
+            if xy is None:
                 return None
-            if r[1] is None:
-                unknown = True
-                return None
-            xy = r
         elif xy_lp is not None and (new_sector or any(i < 2 for i in redo)):
             if not sectors and costs[0] + costs[1] + costs[2] >= ub - rel_gap * max(abs(ub), 1e-9):
                 return None  # the separate optima bound the coupled one already
             if not sectors and coupling_holds(xs):
                 xy = None
             else:
-                r = xy_lp.relax(lo[:, :2], hi[:, :2], sectors)
-                if r is None:
+                xy = decided(xy_lp.relax(lo[:, :2], hi[:, :2], sectors))
+                if xy is None:
                     return None
-                if r[1] is None:
-                    unknown = True
-                    return None
-                xy = r
         lb = float(xy[0] if zc else costs[2] + (xy[0] if xy is not None else costs[0] + costs[1]))
         if lb >= ub - rel_gap * max(abs(ub), 1e-9):
             return None
