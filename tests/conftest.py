@@ -44,6 +44,22 @@ max_m = [{tower_x_m[1]}, 210.0, 60.0]
 
 
 @functools.lru_cache(maxsize=None)
+def refly_clear(out: Path, scenario: Path, wind_m_s: float, turbulence: str, seeds: int, floor_m: float) -> None:
+    """The mission ``plan --validate`` wrote (``out``/m.waypoints, m.parm), flown again by ``mavplan validate`` in
+    every validation weather (an independent check of the loop's answer), keeps the clearance floor."""
+    import json
+
+    from mavplan.cli import main
+    from mavplan.sweep.until_safe import validation_weathers
+
+    for w in validation_weathers(wind_m_s, turbulence, seeds):
+        report = out / f"r{w.seed}{w.turbulence}.json"
+        assert main(["validate", str(out / "m.waypoints"), "--scenario", str(scenario), "--params", str(out / "m.parm"),
+                     "--wind", f"{w.wind_m_s:g}", "--wind-dir-deg", f"{w.wind_from_deg:g}", "--turbulence",
+                     w.turbulence, "--seed", str(w.seed), "--report", str(report), "--quiet"]) == 0
+        assert json.loads(report.read_text())["min_clearance_m"] >= floor_m
+
+
 def _paper(n: int):
     from mavplan.core.scenario import load_scenario
     from mavplan.plan.solve import plan

@@ -9,13 +9,13 @@ from dataclasses import replace
 
 import pytest
 
-from conftest import tower_leg_toml
+from conftest import refly_clear, tower_leg_toml
 from mavplan.cli import main
 from mavplan.core.scenario import load_scenario
 from mavplan.mission.build import build_mission
 from mavplan.plan.solve import plan
 from mavplan.sweep.draws import Weather
-from mavplan.sweep.until_safe import _blocking, _tail, validation_weathers
+from mavplan.sweep.until_safe import _blocking, _tail
 from mavplan.validate import ENTERS, fly_and_judge
 
 pytestmark = [pytest.mark.slow, pytest.mark.sim]
@@ -50,12 +50,7 @@ def test_validate_grows_the_margin_until_every_flight_keeps_the_floor(side_box, 
     assert saved["scenario"]["obstacles"][0]["margin_m"] > 2.0
     # an independent check: the written mission, flown again by `mavplan validate` in every validation weather,
     # keeps the floor
-    for w in validation_weathers(4.0, "light", 4):
-        report = out / f"r{w.seed}{w.turbulence}.json"
-        assert main(["validate", str(out / "m.waypoints"), "--scenario", str(scenario), "--params", str(out / "m.parm"),
-                     "--wind", f"{w.wind_m_s:g}", "--wind-dir-deg", f"{w.wind_from_deg:g}", "--turbulence",
-                     w.turbulence, "--seed", str(w.seed), "--report", str(report), "--quiet"]) == 0
-        assert json.loads(report.read_text())["min_clearance_m"] >= FLOOR
+    refly_clear(out, scenario, 4.0, "light", 4, FLOOR)
 
 
 def test_no_mission_passes_in_the_rounds_given_exits_8_and_writes_nothing(side_box, capsys):

@@ -7,11 +7,11 @@ import json
 
 import pytest
 
-from conftest import tower_leg_toml
+from conftest import refly_clear, tower_leg_toml
 from mavplan.cli import main
 from mavplan.core.scenario import load_scenario
 from mavplan.mission.build import build_mission
-from mavplan.sweep.until_safe import _margins_text, plan_until_safe, validation_weathers
+from mavplan.sweep.until_safe import _margins_text, plan_until_safe
 
 FLOOR = 3.0
 _LEG = tower_leg_toml("side-mast", (3.0, 23.0), horizon_s=24.0, dt_s=0.3).split("[[obstacles]]")[0]
@@ -48,12 +48,7 @@ def test_validate_grows_a_cylinder_s_margin_and_the_saved_plan_keeps_it(tmp_path
     grown = saved["scenario"]["obstacles"][0]["margin_m"]
     assert grown > 2.0 and load_scenario(scenario).solids[0].margin_m is None
     # the written mission, flown again by `mavplan validate` in every validation weather, keeps the floor
-    for w in validation_weathers(4.0, "light", 4):
-        report = out / f"r{w.seed}{w.turbulence}.json"
-        assert main(["validate", str(out / "m.waypoints"), "--scenario", str(scenario), "--params", str(out / "m.parm"),
-                     "--wind", f"{w.wind_m_s:g}", "--wind-dir-deg", f"{w.wind_from_deg:g}", "--turbulence",
-                     w.turbulence, "--seed", str(w.seed), "--report", str(report), "--quiet"]) == 0
-        assert json.loads(report.read_text())["min_clearance_m"] >= FLOOR
+    refly_clear(out, scenario, 4.0, "light", 4, FLOOR)
     # `mavplan export` re-verifies the plan against the saved per-solid margin: it passes with the grown one and
     # refuses the same plan once that margin is larger than the plan keeps
     assert main(["export", str(out / "plan.json"), "--waypoints", str(out / "again.waypoints"), "--quiet"]) == 0
