@@ -89,7 +89,11 @@ def _first_plan(scenario: Scenario, time_limit_s: float, t0: float, progress: so
     sparse cities, whose optimum drifts early, but 11-15 s on a third of them and no plan in 2).  When neither has
     a plan (and the restriction was not proved to have none), ``box_plan`` once more until ``WARM_MAX_FRACTION``
     of the time has gone: without a plan the bound and the lazy MILP have nothing to return."""
-    rh = receding_plan(scenario, RECEDING_FRACTION * time_limit_s, progress)
+    try:
+        rh = receding_plan(scenario, RECEDING_FRACTION * time_limit_s, progress)
+    except Exception as exc:  # noqa: BLE001 - an optional first plan: its failure must not end the planning
+        progress.say(f"no receding-horizon plan ({type(exc).__name__}: {exc})", force=True)
+        rh = None
     if rh is not None:
         info["first_feasible_s"] = time.monotonic() - t0  # the first plan there is (``stats``)
     warm, proved_none = box_plan_or_proof(scenario, WARM_FRACTION * time_limit_s)
