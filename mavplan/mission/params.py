@@ -14,8 +14,8 @@ import numpy as np
 from mavplan.core.aircraft import G_M_S2
 from mavplan.core.scenario import Scenario
 from mavplan.mission.options import EndBehaviour
-from mavplan.mission.turns import (ROLL_OVERSHOOT_DEG, TURN_EFFICIENCY, TURN_EFFICIENCY_MIN, VERDICT_ACC_TOLERANCE,
-                                   a_xy_max_m_s2, axis_roll_deg, envelope_roll_limit_deg)
+from mavplan.mission.turns import (ROLL_OVERSHOOT_DEG, TURN_EFFICIENCY, VERDICT_ACC_TOLERANCE, a_xy_max_m_s2,
+                                   axis_roll_deg, envelope_roll_limit_deg)
 from mavplan.mission.waypoints import Selection
 
 L1_DAMPING = 0.75
@@ -195,7 +195,7 @@ def _envelope_notes(p: dict[str, float], scenario: Scenario) -> tuple[str, ...]:
         "STALL_PREVENTION": "the bank limit of AIRSPEED_MIN above holds, as the flight emulation assumes",
         "AIRSPEED_MAX": f"the envelope's airspeed_max {env(v.airspeed_max_m_s, 'm/s')} (at least AIRSPEED_CRUISE)",
         "AIRSPEED_CRUISE": "the mean planned speed, at most the speed at which the plan's tightest turn is flown "
-                           f"at ROLL_LIMIT_DEG (sqrt({TURN_EFFICIENCY_MIN:g} g tan(ROLL_LIMIT_DEG) / curvature), at least "
+                           f"at ROLL_LIMIT_DEG (sqrt({TURN_EFFICIENCY:g} g tan(ROLL_LIMIT_DEG) / curvature), at least "
                            "airspeed_min; ArduPlane flies one airspeed), within AIRSPEED_MIN..AIRSPEED_MAX",
         "ROLL_LIMIT_DEG": f"min(bank_max {env(v.bank_max_deg, 'deg')}, atan(|a_max_xy| {a_xy:.2f} m/s^2 / g) = "
                           f"{math.degrees(math.atan(a_xy / G_M_S2)):.1f} deg, the bank whose turn along an axis flies "

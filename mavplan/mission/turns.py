@@ -18,13 +18,6 @@ VERDICT_ACC_TOLERANCE = 1.25
 TURN_EFFICIENCY = 0.88
 """Turn acceleration flown per g·tan(bank) by the bundled airframe in the flight emulation (mpuav has no rudder:
 its sideslip's side force): 2.54 m/s² at a held 16.3° bank, 2.37 at 15.5° (``bench/flyable_flight.py``, calm)."""
-TURN_EFFICIENCY_MIN = 0.7
-"""The least turn efficiency (turn acceleration per g·tan(bank)) of the airframes a mission is flown on, for the
-speed a plan's turns can be followed at (``turn_speed_m_s``): ArduPlane 4.6.2 SITL's ``plane`` model holds 1.86-1.97
-m/s² at its 15° ROLL_LIMIT_DEG (0.71-0.76; measured 12/15 on paper-2-fw with obstacle-1's margin at 10.5 m): at a
-cruise speed chosen with 0.88 it fell behind a 2.7 m/s² turn and passed the goal 14 m off (27 m from the plan)
-where the emulation flew 0.04 m; at the speed 0.7 gives (12.3 m/s) it passed 0.15 m off, clearance 16.9 m
-against the emulation's 14.0.  (``TURN_EFFICIENCY`` stays what caps ROLL_LIMIT_DEG: the most an airframe turns.)"""
 ROLL_OVERSHOOT_DEG = 0.7
 """How far the flown bank's p99 exceeds ROLL_LIMIT_DEG while a turn is held at the limit (15.3-15.7° at 15°)."""
 
@@ -61,8 +54,7 @@ def envelope_roll_limit_deg(scenario: Scenario) -> float:
 
 def turn_speed_m_s(traj: Trajectory, roll_limit_deg: float) -> float:
     """The horizontal speed at which the plan's tightest turn (largest curvature |v_xy × a_xy| / |v_xy|³ of a step)
-    is flown at ``roll_limit_deg`` by the least efficient airframe: √(TURN_EFFICIENCY_MIN · g · tan(bank) / κ_max)
-    (inf for a plan without a turn).
+    is flown at ``roll_limit_deg``: √(TURN_EFFICIENCY · g · tan(bank) / κ_max) (inf for a plan without a turn).
 
     ArduPlane flies one airspeed (AIRSPEED_CRUISE); a plan that turns hardest where it is slow is flown faster
     there, needs V²κ beyond the bank limit, falls behind and catches up at the limit (gen-1: 15.6 m/s where the
@@ -76,7 +68,7 @@ def turn_speed_m_s(traj: Trajectory, roll_limit_deg: float) -> float:
     k_max = float(np.max(kappa)) if len(kappa) else 0.0
     if k_max <= 1e-9:
         return math.inf
-    return math.sqrt(TURN_EFFICIENCY_MIN * G_M_S2 * math.tan(math.radians(roll_limit_deg)) / k_max)
+    return math.sqrt(TURN_EFFICIENCY * G_M_S2 * math.tan(math.radians(roll_limit_deg)) / k_max)
 
 
 def turn_lead_m(path: np.ndarray, t: np.ndarray, a: int, c: int, b: int) -> float:
