@@ -167,6 +167,8 @@ def _end(scenario: Scenario, o: MissionOptions, goal: np.ndarray, v_goal: np.nda
     """Add the end behaviour's items (and its corners to ``flown``); return the loiter centre and radius."""
     boxes = scenario.inflated_obstacles
     loiter_r = default_loiter_radius_m(v_goal, o, scenario, cruise_m_s) if o.end in ("loiter", "rtl") else None
+    if loiter_r is not None:  # whole metres, as written (param3, WP_LOITER_RAD) and flown: the circle checked is that one
+        loiter_r = float(max(1, round(loiter_r)))
     if o.end == "loiter":
         center, signed, run_out = loiter_circle(scenario, goal, v_goal, loiter_r)
         if run_out is not None:   # the circle is tangent at the end of a straight leg on from the goal
