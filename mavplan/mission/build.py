@@ -253,7 +253,9 @@ def plan_mission(scenario: Scenario, traj: Trajectory, options: MissionOptions =
         if not demand.flyable:
             notes.append(demand.note())
     if o.fence:
-        fence = build_fence(scenario, np.array(flown), loiter_center, loiter_r)
+        circle = np.array([0.0, 0.0, goal[2]]) if o.end == "rtl" else loiter_center   # RTL loiters about home
+        centred = loiter_center is not None and bool(np.allclose(loiter_center[:2], goal[:2]))
+        fence = build_fence(scenario, np.array(flown), circle, loiter_r, loiter_disc=centred)
         fence_rows, notes = fence.items, notes + list(fence.notes)
         if params:
             params += fence.params

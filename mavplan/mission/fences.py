@@ -17,7 +17,8 @@ from mavplan.core.scenario import Box, Scenario
 from mavplan.core.shapes import Cylinder, PolygonPrism, Prism
 from mavplan.mission import items as mi
 from mavplan.mission.items import fence_polygon_items
-from mavplan.mission.legs import box_label, ring_conflict, ring_solid_hit, solid_hit, solid_label
+from mavplan.mission.legs import box_label, solid_hit, solid_label
+from mavplan.mission.manoeuvres import loiter_band_hit
 
 # AC_Fence.h: FENCE_TYPE bits
 FENCE_TYPE_ALT_MAX = 1
@@ -39,14 +40,14 @@ class Fence:
 
 
 def build_fence(scenario: Scenario, flown_m: np.ndarray, loiter_center_m: np.ndarray | None = None,
-                loiter_radius_m: float | None = None) -> Fence:
+                loiter_radius_m: float | None = None, loiter_disc: bool = False) -> Fence:
     """The fence for a mission flying the legs ``flown_m`` (F, 3) (and the loiter circle, if any).
 
     Polygons: ``fence_items``.  Altitude: the scenario's ``ceiling_z_m`` (metres above home, as FENCE_ALT_MAX
     is) when it has one inside FENCE_ALT_MAX's range.  FENCE_TYPE holds the bits of what is there,
     FENCE_ENABLE 1 turns it on, FENCE_ACTION 1 returns to launch on a breach.
     """
-    items, left_out = fence_items(scenario, flown_m, loiter_center_m, loiter_radius_m)
+    items, left_out = fence_items(scenario, flown_m, loiter_center_m, loiter_radius_m, loiter_disc)
     notes = [f"fence: {label} left out: the mission flies over it, and a fence is 2-D" for label in left_out]
     fence_type = FENCE_TYPE_POLYGON if items else 0
     params: list[tuple[str, float]] = []
@@ -69,12 +70,16 @@ def build_fence(scenario: Scenario, flown_m: np.ndarray, loiter_center_m: np.nda
 
 def fence_items(scenario: Scenario, flown_m: np.ndarray,
                 loiter_center_m: np.ndarray | None = None,
-                loiter_radius_m: float | None = None) -> tuple[tuple[mi.MissionItem, ...], tuple[str, ...]]:
+                loiter_radius_m: float | None = None,
+                disc: bool = False) -> tuple[tuple[mi.MissionItem, ...], tuple[str, ...]]:
     """Exclusion polygons and circles (MISSION_TYPE_FENCE items) of the real obstacle footprints — boxes and
     polygon prisms as polygons, cylinders as circles — and the obstacles left out.
 
     A fence is 2-D: an obstacle whose inflated footprint any flown leg (F, 3) or the loiter circle crosses in
-    plan view would be "breached" by the mission itself (it flies over it), so it is left out.
+    plan view would be "breached" by the mission itself (it flies over it), so it is left out; ArduPlane answers
+    a breach with an RTL, a leg nobody checked.  The loiter is its band out to ``LOITER_WIDEN`` r, as the
+    obstacle checks take it (ArduPlane flies it wide), and with ``disc`` (a circle centred on the goal, flown out
+    to from its centre) the whole disc; after an RTL it is the circle about home.
     """
     polygons = []
     left_out = []
@@ -84,7 +89,7 @@ def fence_items(scenario: Scenario, flown_m: np.ndarray,
         tall = Box((box.min_m[0] - m, box.min_m[1] - m, -1e9), (box.max_m[0] + m, box.max_m[1] + m, 1e9))
         crossed = any(segment_intersects_box(a, b, tall) for a, b in legs)
         if not crossed and loiter_center_m is not None and loiter_radius_m is not None:
-            crossed = ring_conflict(np.asarray(loiter_center_m), loiter_radius_m, 0.0, (tall,), disc=False) is not None
+            crossed = loiter_band_hit(np.asarray(loiter_center_m), loiter_radius_m, 0.0, (tall,), (), disc=disc)
         if crossed:
             left_out.append(box_label(scenario, i))
             continue
@@ -96,7 +101,7 @@ def fence_items(scenario: Scenario, flown_m: np.ndarray,
         tall = tuple((solid_label(scenario, s), Prism(p.xy_m, -1e9, 1e9, p.margin_m + m)) for p in solid.pieces)
         crossed = any(solid_hit(a, b, tall) is not None for a, b in legs)
         if not crossed and loiter_center_m is not None and loiter_radius_m is not None:
-            crossed = ring_solid_hit(np.asarray(loiter_center_m), loiter_radius_m, 0.0, tall) is not None
+            crossed = loiter_band_hit(np.asarray(loiter_center_m), loiter_radius_m, 0.0, (), tall, disc=disc)
         if crossed:
             left_out.append(solid_label(scenario, s))
         elif isinstance(solid, Cylinder):  # an exclusion circle: NAV_FENCE_CIRCLE_EXCLUSION, param1 = radius

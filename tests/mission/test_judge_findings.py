@@ -8,8 +8,9 @@ import numpy as np
 
 from mavplan.core.geometry import points_inside
 from mavplan.core.scenario import Box
+from mavplan.mission import items as mi
 from mavplan.mission.build import MissionOptions, mission_enu, plan_mission
-from synthetic_mission import swerve
+from synthetic_mission import integrate, swerve
 
 
 def _loiter(build, scenario):
@@ -44,3 +45,42 @@ def test_the_loiter_circle_written_in_whole_metres_is_the_one_checked():
     for box in posted.inflated_obstacles:
         assert not np.any(points_inside(ring, box))
     assert abs(float(np.linalg.norm((center - goal)[:2])) - 25.0) < 0.01   # through the goal (degE7 rounding)
+
+
+def _shed(center_xy, name):
+    """A 1 m low shed (its own margin 0.5 m) far below the flight: only a 2-D fence around it can be breached."""
+    x, y = center_xy
+    return Box((x - 0.5, y - 0.5, 0.0), (x + 0.5, y + 0.5, 2.0), name, 0.5)
+
+
+def test_a_fence_leaves_out_what_the_loiter_band_flies_over():
+    """The loiter is checked against the obstacles as the band r .. 1.1 r (ArduPlane flies it wide); a fence
+    around a shed inside that band but off the r ring would be breached by the loiter itself (breach: RTL).
+    A shed on each of the two circles through the goal: the one under the chosen circle's band is left out."""
+    scenario, traj = swerve()
+    options = MissionOptions(loiter_radius_m=40, fence=True)
+    center, r = _loiter(plan_mission(scenario, traj, options), scenario)
+    goal = np.asarray(scenario.goal_pos_m, float)
+    away = (center - goal)[:2] / np.linalg.norm((center - goal)[:2])
+    sheds = (_shed(goal[:2] + away * 2.05 * r, "shed-a"), _shed(goal[:2] - away * 2.05 * r, "shed-b"))
+    build = plan_mission(dataclasses.replace(scenario, obstacles=scenario.obstacles + sheds), traj, options)
+    center, r = _loiter(build, scenario)
+    assert r == 40.0
+    under = 1 if float(np.dot(center[:2] - goal[:2], away)) > 0 else 2
+    assert [n for n in build.notes if "left out" in n] == \
+        [f"fence: obstacles[{under}] ({sheds[under - 1].name}) left out: the mission flies over it, and a fence is 2-D"]
+    assert len(mi.fence_polygons(build.mission)) == 2          # the block and the other shed
+
+
+def test_a_fence_leaves_out_what_the_loiter_about_home_after_rtl_flies_over():
+    """After RTL the aircraft loiters about home at WP_LOITER_RAD; a fenced shed on that circle is breached."""
+    traj = integrate([0.0, 0.0, 10.0], [15.0, 0.0, 3.0], np.zeros((100, 3)), 0.15)
+    scenario, _ = swerve()
+    r = 40.0
+    shed = _shed((-r / np.sqrt(2), -r / np.sqrt(2)), "shed")
+    climb = dataclasses.replace(scenario, obstacles=(shed,), start_vel_m_s=(15.0, 0.0, 3.0),
+                                goal_pos_m=tuple(traj.pos_m[-1]))
+    build = plan_mission(climb, traj, MissionOptions(end="rtl", loiter_radius_m=r, fence=True))
+    assert dict(build.mission.params)["WP_LOITER_RAD"] == r
+    assert any("obstacles[0] (shed) left out" in n for n in build.notes)
+    assert mi.fence_polygons(build.mission) == []
