@@ -149,11 +149,17 @@ def _takeoff(scenario: Scenario, o: MissionOptions, sel: Selection, out: _Items)
     return lead, corners[:2]
 
 
-def _plan_radii(o: MissionOptions, sel: Selection, legs: np.ndarray) -> np.ndarray:
-    """param2 (whole metres) of every plan waypoint (K,)."""
+def _plan_radii(o: MissionOptions, sel: Selection, legs: np.ndarray, margin_m: float) -> np.ndarray:
+    """param2 (whole metres) of every plan waypoint (K,).
+
+    The goal's is at most the safety margin (at least 2 m): ArduPlane completes a waypoint within its radius, and
+    the goal is where the plan ends and the loiter begins, not a corner to cut (a 220 m last leg's quarter, 50 m,
+    ended the flight 41 m short of it and turned onto the loiter from there).  It still sequences at the finish
+    line through the goal, so a small radius costs no loop."""
     if o.acceptance_radius_m is not None:
         return np.full(len(sel.points_m), int(round(o.acceptance_radius_m)))
     radii = fit_radius(legs)
+    radii[-1] = min(int(radii[-1]), max(2, int(math.floor(margin_m))))
     # where no chain of legs lets the turn fit (select_waypoints tried), accept the waypoint once the
     # turn must start, R·tan(Δψ/2) before it: ArduPlane then sequences it before flying past it
     for k in unflyable_turns(sel.path_m, sel.t_s, sel.index):
@@ -228,7 +234,7 @@ def plan_mission(scenario: Scenario, traj: Trajectory, options: MissionOptions =
         lead_legs = np.linalg.norm(np.diff(np.vstack([lead, sel.points_m[:1]]), axis=0), axis=1)
         for p, radius in zip(lead, fit_radius(lead_legs)[:-1]):
             out.add(mi.CMD_NAV_WAYPOINT, p, param2=float(radius))
-    radii = _plan_radii(o, sel, legs)
+    radii = _plan_radii(o, sel, legs, scenario.planner.safety_margin_m)
     commanded = cruise
     for k, (p, radius) in enumerate(zip(sel.points_m, radii)):
         out.add(mi.CMD_NAV_WAYPOINT, p, param2=float(radius))

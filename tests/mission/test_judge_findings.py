@@ -5,11 +5,12 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from mavplan.core.geometry import points_inside
 from mavplan.core.scenario import Box
 from mavplan.mission import items as mi
-from mavplan.mission.build import MissionOptions, mission_enu, plan_mission
+from mavplan.mission.build import MissionOptions, build_mission, mission_enu, plan_mission
 from synthetic_mission import integrate, swerve
 
 
@@ -84,3 +85,22 @@ def test_a_fence_leaves_out_what_the_loiter_about_home_after_rtl_flies_over():
     assert dict(build.mission.params)["WP_LOITER_RAD"] == r
     assert any("obstacles[0] (shed) left out" in n for n in build.notes)
     assert mi.fence_polygons(build.mission) == []
+
+
+def test_the_goal_waypoint_is_accepted_within_the_safety_margin():
+    """With long legs (--spacing-s 0) the goal's acceptance radius was a quarter of the last leg (19 m here, up to
+    50): ArduPlane completed the goal that far short of it and the flight missed the goal by 9.9 m (2 m margin)."""
+    scenario, traj = swerve()
+    m = build_mission(scenario, traj, MissionOptions(spacing_s=0, tolerance_m=5.0))
+    wps = [it for it in m.items[1:] if it.command == mi.CMD_NAV_WAYPOINT]
+    assert wps[-1].param2 == 2.0 and max(it.param2 for it in wps[:-1]) > 10   # the other legs keep theirs
+
+
+@pytest.mark.sim
+def test_the_goal_of_a_long_leg_mission_is_flown_within_the_margin():
+    import mavplan
+
+    scenario, traj = swerve()
+    report = mavplan.fly_and_validate(scenario, build_mission(scenario, traj, MissionOptions(spacing_s=0,
+                                                                                                tolerance_m=5.0)))
+    assert report.goal_miss_m <= scenario.planner.safety_margin_m, report.failures
