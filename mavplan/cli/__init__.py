@@ -10,14 +10,23 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from typing import NoReturn
 
 from mavplan import __version__
 from mavplan.cli import export, fake_vehicle, plan, sweep, upload, validate
 from mavplan.errors import MavplanError
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse whose errors are one line, as every other error (the usage block of a subcommand runs to twenty
+    lines; ``--help`` still shows it).  Subparsers are made of the same class."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="mavplan",
         description="Plan obstacle-avoiding fixed-wing trajectories (MILP/HiGHS), export or upload them as "
         "MAVLink missions, and validate them in JSBSim.",
