@@ -70,7 +70,8 @@ def read_json(path: str | Path, what: str) -> Any:
 
 
 def check_writable(path: str | Path, force: bool) -> Path:
-    """Refuse an output that exists without ``force``, is a folder, or cannot be created; returns it as a Path.
+    """Refuse an output that exists without ``force``, is a folder, a symbolic link or not a regular file
+    (``/dev/null``, ``/dev/stdout``: the rename would replace the node or the link), or cannot be created; returns it as a Path.
 
     A missing folder is fine when it can be created (``OutputSet.commit`` creates it): the nearest
     existing ancestor must be a writable folder.
@@ -78,6 +79,10 @@ def check_writable(path: str | Path, force: bool) -> Path:
     path = Path(path)
     if path.is_dir():
         raise InputError(f"{path}: is a directory, not an output file")
+    if path.is_symlink():  # the rename would replace the link (/dev/stdout), not write where it points
+        raise InputError(f"{path}: is a symbolic link; give the path of the file itself")
+    if path.exists() and not path.is_file():  # the rename would replace the device node or pipe itself
+        raise InputError(f"{path}: is not a regular file (a device, pipe or socket); give a file path")
     if path.exists() and not force:
         raise InputError(f"{path}: already exists; pass --force to overwrite it")
     parent = path.parent
