@@ -11,6 +11,7 @@ the file and the obstacle.
 from __future__ import annotations
 
 import math
+import unicodedata
 from dataclasses import replace
 from typing import Any, Iterable, Sequence
 
@@ -40,6 +41,17 @@ def label(where: str, name: str) -> str:
     return f"{where} {name!r}" if name else where
 
 
+def check_name(value: Any, where: str, *, required: bool = False) -> str:
+    """A name from a file (a scenario's, an obstacle's, a map feature's): a string, non-empty when ``required``,
+    without control characters or line breaks (a name is quoted in one-line messages and on stdout)."""
+    if not isinstance(value, str) or (required and not value.strip()):
+        raise InputError(f"{where}: expected a {'non-empty ' if required else ''}string")
+    bad = next((c for c in value if unicodedata.category(c) in ("Cc", "Zl", "Zp")), None)
+    if bad is not None:
+        raise InputError(f"{where}: holds the control character {bad!r}; a name is one line of text")
+    return value
+
+
 def _number(v: Any, where: str) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v) if isinstance(v, float)
                                                                                    or abs(v) < 1e308 else math.inf):
@@ -65,9 +77,7 @@ def latlon_to_xy(origin: Origin, lat_lon_deg: Iterable[tuple[float, float]], whe
 def parse_solid(table: dict[str, Any], where: str, origin: Origin, source: str = "<scenario>") -> Solid:
     """One ``[[obstacles]]`` polygon or cylinder table → a checked ``PolygonPrism`` or ``Cylinder``."""
     prefix = f"{source}: {where}"
-    name = table.get("name", "")
-    if not isinstance(name, str):
-        raise InputError(f"{prefix}.name: expected a string")
+    name = check_name(table.get("name", ""), f"{prefix}.name")
     is_poly = bool(set(table) & POLYGON_KEYS)
     allowed = _POLYGON_ALLOWED if is_poly else _CYLINDER_ALLOWED
     kinds = POLYGON_KEYS if is_poly else CYLINDER_KEYS
@@ -188,5 +198,5 @@ def solid_to_dict(solid: Solid) -> dict[str, Any]:
     return solid.to_dict()
 
 
-__all__ = ["Cylinder", "PolygonPrism", "Prism", "Solid", "check_clear", "is_solid_table", "own_margin", "parse_solid",
+__all__ = ["Cylinder", "PolygonPrism", "Prism", "Solid", "check_clear", "check_name", "is_solid_table", "own_margin", "parse_solid",
            "plan_problems", "solid_to_dict", "with_solids"]

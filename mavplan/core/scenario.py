@@ -19,7 +19,7 @@ from mavplan.errors import EnvelopeError, InputError
 from mavplan.core.aircraft import AIRCRAFT, G_M_S2
 from mavplan.core.files import read_text
 from mavplan.core.geodesy import Origin  # the ENU frame's origin lives with the ENU conversion; re-exported here
-from mavplan.core.obstacles import Solid, check_clear, is_solid_table, parse_solid, solid_to_dict
+from mavplan.core.obstacles import Solid, check_clear, check_name, is_solid_table, parse_solid, solid_to_dict
 
 Vec3 = tuple[float, float, float]
 
@@ -283,9 +283,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
     """Validate a parsed scenario mapping and build a ``Scenario``; raises ``InputError``."""
     ck = _Checker(source)
     top = ck.keys(data, "", _TOP - {"obstacles"}, {"obstacles"})
-    name = top["name"]
-    if not isinstance(name, str) or not name.strip():
-        raise ck.fail("name", "expected a non-empty string")
+    name = check_name(top["name"], f"{source}: name", required=True)
     sec = {s: ck.keys(top[s], s, *_SECTIONS[s]) for s in _SECTIONS}
 
     o = sec["origin"]
@@ -346,9 +344,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
         for axis, a, b in zip("xyz", lo, hi):
             if not a < b:
                 raise ck.fail(where, f"inverted or empty box: min_m {axis}={a} is not below max_m {axis}={b}")
-        bname = rb.get("name", "")
-        if not isinstance(bname, str):
-            raise ck.fail(f"{where}.name", "expected a string")
+        bname = check_name(rb.get("name", ""), f"{source}: {where}.name")
         margin = ck.number(rb["margin_m"], f"{where}.margin_m", nonneg=True) if "margin_m" in rb else None
         boxes.append(Box(lo, hi, bname, margin))
 

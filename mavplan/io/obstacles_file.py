@@ -23,7 +23,7 @@ from shapely.geometry import MultiPolygon, Polygon
 
 from mavplan.core.files import read_json
 from mavplan.core.geodesy import Origin
-from mavplan.core.obstacles import latlon_to_xy
+from mavplan.core.obstacles import check_name, latlon_to_xy
 from mavplan.core.shapes import Solid, cylinder, polygon_prism
 from mavplan.errors import InputError
 
@@ -104,7 +104,7 @@ def geojson_obstacles(doc: Any, origin: Origin, source: str) -> tuple[Solid, ...
         if not isinstance(props, dict):
             raise InputError(f"{where}: properties must be an object")
         z_min, z_max = _height(props, where)
-        name = _feature_name(feat) or f"feature {i}"
+        name = check_name(_feature_name(feat), f"{where}: name") or f"feature {i}"
         parts = [geom.get("coordinates")] if gtype == "Polygon" else geom.get("coordinates")
         if not isinstance(parts, list) or not parts:
             raise InputError(f"{where}: a MultiPolygon needs a list of polygons")
