@@ -36,6 +36,8 @@ from mavplan.errors import InputError
 CYLINDER_SIDES = 16
 """Sides K of the polygon a cylinder is planned as (circumscribed: apothem = radius)."""
 _EPS = 1e-9
+MIN_RADIUS_M = 1e-3
+"""The smallest cylinder radius accepted (a smaller one is a typo, and its 16-gon degenerates)."""
 
 XY = tuple[tuple[float, float], ...]
 
@@ -285,13 +287,16 @@ def polygon_prism(outline_m, z_min_m: float, z_max_m: float, holes_m=(), name: s
 
 def cylinder(center_m, radius_m: float, z_min_m: float, z_max_m: float, name: str = "",  # noqa: ANN001
              where: str = "obstacle") -> Cylinder:
-    """A checked ``Cylinder``; ``InputError`` naming ``where`` for a radius <= 0 or a zero height."""
+    """A checked ``Cylinder``; ``InputError`` naming ``where`` for a radius below ``MIN_RADIUS_M`` or a zero height."""
     _heights(z_min_m, z_max_m, where)
     cx, cy = (float(c) for c in center_m)
     if not (math.isfinite(cx) and math.isfinite(cy) and math.isfinite(radius_m)):
         raise InputError(f"{where}: the centre and radius must be finite")
     if not radius_m > 0:
         raise InputError(f"{where}: radius_m must be > 0, got {radius_m:g}")
+    least = max(MIN_RADIUS_M, 1e-9 * max(abs(cx), abs(cy)))  # below it the 16-gon's corners coincide
+    if radius_m < least:
+        raise InputError(f"{where}: radius_m {radius_m:g} is too small to plan around (at least {least:g} m)")
     return Cylinder((cx, cy), float(radius_m), float(z_min_m), float(z_max_m), name)
 
 
