@@ -39,9 +39,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _check_validate_only(args: argparse.Namespace) -> None:
+    """An option of --validate given without it would be ignored in silence (``--wind -1`` exit 0): refuse it."""
+    if args.validate:
+        return
+    p = argparse.ArgumentParser()
+    validate_options.add_validate_arguments(p)
+    for name, default in vars(p.parse_args([])).items():
+        if name != "validate" and getattr(args, name) != default:
+            raise InputError(f"--{name.replace('_', '-')} is an option of --validate; add --validate or leave it out")
+
+
 def run(args: argparse.Namespace) -> int:
     if not args.time_limit > 0:
         raise InputError(f"--time-limit must be > 0 s, got {args.time_limit}")
+    _check_validate_only(args)
     scenario = load_scenario(args.scenario)
     if args.obstacles:  # polygons and cylinders from a map file or a QGC geofence (mavplan.io.obstacles_file)
         ceiling = args.fence_ceiling_m if args.fence_ceiling_m is not None else scenario.planner.ceiling_z_m
