@@ -1,0 +1,160 @@
+"""The bad-input audit of the whole CLI: each case a finding that once gave a traceback-free but wrong answer (a
+twenty-line usage block, exit 0, a replaced device node, a RuntimeWarning).  Every one must now be one line on
+stderr naming the problem, the hierarchy's exit code, no traceback and no file written."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from mavplan.cli import main
+
+SCEN = """name = "base"
+[origin]
+lat_deg = 47.397742
+lon_deg = 8.545594
+alt_amsl_m = 488.0
+[vehicle]
+v_max_m_s = 20.0
+a_max_m_s2 = [3.0, 3.0, 2.0]
+[start]
+pos_m = [-40.0, 15.0, 10.0]
+vel_m_s = [12.0, 0.0, 0.0]
+[goal]
+pos_m = [110.0, 15.0, 10.0]
+[planner]
+horizon_s = 14.0
+dt_s = 1.0
+safety_margin_m = 2.0
+ceiling_z_m = 50.0
+[[obstacles]]
+name = "b"
+min_m = [20.0, 0.0, 0.0]
+max_m = [40.0, 30.0, 30.0]
+"""
+
+
+def _scenario(tmp_path: Path, text: str = SCEN) -> str:
+    f = tmp_path / "s.toml"
+    f.write_text(text, encoding="utf-8")
+    return str(f)
+
+
+def _fails(capsys, argv: list[str], code: int, *words: str) -> str:  # noqa: ANN001
+    """Run the CLI (argparse errors end in SystemExit); assert the exit code and one line naming ``words``."""
+    try:
+        got = main([str(a) for a in argv])
+    except SystemExit as exc:
+        got = exc.code
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert got == code, err
+    assert "Traceback" not in err
+    assert len(lines) == 1, err
+    for w in words:
+        assert w in lines[0], err
+    return lines[0]
+
+
+def _only(tmp_path: Path, *names: str) -> None:
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(names)
+
+
+# ------------------------------------------------------------------ argparse: one line, not a usage block
+
+@pytest.mark.parametrize("argv, words", [
+    (["plan", "{s}", "--time-limit", "abc"], ("--time-limit", "invalid float value", "mavplan plan --help")),
+    (["plan", "{s}", "--turbulence", "extreme"], ("--turbulence", "invalid choice")),
+    (["plan"], ("required", "scenario")),
+    (["fake-vehicle", "--system-id", "x"], ("--system-id", "invalid int")),
+    (["sweep", "{s}", "--out", "o", "--seeds", "many"], ("--seeds",)),
+    (["upload", "{s}"], ("--to",)),
+    ([], ("COMMAND",)),
+    (["fly"], ("invalid choice", "fly")),
+])
+def test_an_option_argparse_refuses_is_one_line(tmp_path, capsys, argv, words) -> None:  # noqa: ANN001
+    s = _scenario(tmp_path)
+    _fails(capsys, [a.format(s=s) for a in argv], 2, *words)
+    _only(tmp_path, "s.toml")
+
+
+def test_help_still_shows_the_usage(capsys) -> None:  # noqa: ANN001
+    with pytest.raises(SystemExit) as exc:
+        main(["plan", "--help"])
+    assert exc.value.code == 0 and "usage: mavplan plan" in capsys.readouterr().out
+
+
+# ------------------------------------------------------------------ outputs that are not files
+
+def test_a_device_output_is_refused_even_with_force(tmp_path, capsys) -> None:  # noqa: ANN001
+    s = _scenario(tmp_path)
+    _fails(capsys, ["plan", s, "--quiet", "--json", os.devnull, "--force"], 2, os.devnull, "not a regular file")
+    assert Path(os.devnull).is_char_device()
+
+
+def test_a_fifo_output_is_refused(tmp_path, capsys) -> None:  # noqa: ANN001
+    s, fifo = _scenario(tmp_path), tmp_path / "pipe.json"
+    os.mkfifo(fifo)
+    _fails(capsys, ["plan", s, "--quiet", "--json", fifo, "--force"], 2, "pipe.json", "not a regular file")
+    assert fifo.is_fifo()
+
+
+@pytest.mark.parametrize("target", ["kept.json", "missing.json"])
+def test_a_symlink_output_is_refused_and_kept(tmp_path, capsys, target) -> None:  # noqa: ANN001
+    s, link = _scenario(tmp_path), tmp_path / "link.json"
+    if target == "kept.json":
+        (tmp_path / target).write_text("mine")
+    link.symlink_to(tmp_path / target)
+    _fails(capsys, ["plan", s, "--quiet", "--json", link, "--force"], 2, "link.json", "symbolic link")
+    assert link.is_symlink()
+    if target == "kept.json":
+        assert (tmp_path / target).read_text() == "mine"
+
+
+# ------------------------------------------------------------------ names: one line of text
+
+@pytest.mark.parametrize("old, new, where", [
+    ('name = "base"', 'name = "a\\nb"', "name"),
+    ('name = "b"', 'name = "x\\ty"', "obstacles[0].name"),
+    ('name = "b"', 'name = "x\\u2028y"', "obstacles[0].name"),
+    ('name = "base"', 'name = "  "', "name"),
+])
+def test_a_name_with_a_line_break_is_refused(tmp_path, capsys, old, new, where) -> None:  # noqa: ANN001
+    s = _scenario(tmp_path, SCEN.replace(old, new))
+    _fails(capsys, ["plan", s, "--quiet", "--json", tmp_path / "o.json"], 2, "s.toml", where)
+    _only(tmp_path, "s.toml")
+
+
+def test_a_solid_name_with_a_newline_is_refused(tmp_path, capsys) -> None:  # noqa: ANN001
+    s = _scenario(tmp_path, SCEN + '[[obstacles]]\nname = "m\\nast"\ncenter_m = [70.0, -40.0]\nradius_m = 5.0\n'
+                  'z_max_m = 30.0\n')
+    _fails(capsys, ["plan", s, "--quiet"], 2, "obstacles[1].name", "control character")
+
+
+def test_a_map_feature_name_with_a_newline_is_refused(tmp_path, capsys) -> None:  # noqa: ANN001
+    s, geo = _scenario(tmp_path), tmp_path / "city.geojson"
+    ring = [[8.5466, 47.3985], [8.5467, 47.3985], [8.5467, 47.3986], [8.5466, 47.3985]]
+    geo.write_text('{"type": "FeatureCollection", "features": [{"type": "Feature", "properties": {"name": "a\\nb", '
+                   f'"height_m": 5}}, "geometry": {{"type": "Polygon", "coordinates": [{ring}]}}}}]}}')
+    _fails(capsys, ["plan", s, "--quiet", "--obstacles", geo], 2, "city.geojson", "feature 0", "control character")
+
+
+# ------------------------------------------------------------------ cylinders too small to plan around
+
+@pytest.mark.parametrize("radius", ["1e-300", "0.0001"])
+def test_a_vanishing_cylinder_is_refused_without_a_warning(tmp_path, capsys, radius) -> None:  # noqa: ANN001
+    s = _scenario(tmp_path, SCEN + f'[[obstacles]]\nname = "mast"\ncenter_m = [70.0, -40.0]\nradius_m = {radius}\n'
+                  'z_max_m = 30.0\n')
+    _fails(capsys, ["plan", s, "--quiet"], 2, "obstacles[1] 'mast'", "too small")
+
+
+# ------------------------------------------------------------------ --validate's options without --validate
+
+@pytest.mark.parametrize("option, value", [("--wind", "-1"), ("--seeds", "0"), ("--tail-z", "nan"),
+                                           ("--scheduler", "serial"), ("--validate-rounds", "0")])
+def test_a_validate_option_without_validate_is_refused(tmp_path, capsys, option, value) -> None:  # noqa: ANN001
+    s = _scenario(tmp_path)
+    _fails(capsys, ["plan", s, "--quiet", "--json", tmp_path / "o.json", option, value], 2, option, "--validate")
+    _only(tmp_path, "s.toml")
