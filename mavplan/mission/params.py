@@ -14,8 +14,8 @@ import numpy as np
 from mavplan.core.aircraft import G_M_S2
 from mavplan.core.scenario import Scenario
 from mavplan.mission.options import EndBehaviour
-from mavplan.mission.turns import (ROLL_OVERSHOOT_DEG, TURN_EFFICIENCY, VERDICT_ACC_TOLERANCE, a_xy_max_m_s2,
-                                   axis_roll_deg, envelope_roll_limit_deg)
+from mavplan.mission.turns import (ROLL_OVERSHOOT_DEG, TURN_EFFICIENCY, TURN_EFFICIENCY_MIN, VERDICT_ACC_TOLERANCE,
+                                   a_xy_max_m_s2, axis_roll_deg, envelope_roll_limit_deg)
 from mavplan.mission.waypoints import Selection
 
 L1_DAMPING = 0.75
@@ -195,14 +195,16 @@ def _envelope_notes(p: dict[str, float], scenario: Scenario) -> tuple[str, ...]:
         "STALL_PREVENTION": "the bank limit of AIRSPEED_MIN above holds, as the flight emulation assumes",
         "AIRSPEED_MAX": f"the envelope's airspeed_max {env(v.airspeed_max_m_s, 'm/s')} (at least AIRSPEED_CRUISE)",
         "AIRSPEED_CRUISE": "the mean planned speed, at most the speed at which the plan's tightest turn is flown "
-                           f"at ROLL_LIMIT_DEG (sqrt({TURN_EFFICIENCY:g} g tan(ROLL_LIMIT_DEG) / curvature), at least "
-                           "airspeed_min; ArduPlane flies one airspeed), within AIRSPEED_MIN..AIRSPEED_MAX",
+                           f"at ROLL_LIMIT_DEG by the least efficient airframe measured (sqrt({TURN_EFFICIENCY_MIN:g} g "
+                           "tan(ROLL_LIMIT_DEG) / curvature), at least airspeed_min; ArduPlane flies one airspeed), "
+                           "within AIRSPEED_MIN..AIRSPEED_MAX",
         "ROLL_LIMIT_DEG": f"min(bank_max {env(v.bank_max_deg, 'deg')}, atan(|a_max_xy| {a_xy:.2f} m/s^2 / g) = "
                           f"{math.degrees(math.atan(a_xy / G_M_S2)):.1f} deg, the bank whose turn along an axis flies "
                           f"at most {VERDICT_ACC_TOLERANCE:g} x min(a_max_x, a_max_y) = "
                           f"{axis_roll_deg(scenario):.1f} deg (atan(1.25 a / ({TURN_EFFICIENCY:g} g)) - "
                           f"{ROLL_OVERSHOOT_DEG:g} deg overshoot, both measured)) from a_max ({ax:g}, {ay:g}), "
-                          "whole degrees down",
+                          f"whole degrees down; the plan turns at most {TURN_EFFICIENCY_MIN:g} g tan(ROLL_LIMIT_DEG) "
+                          "(what the least efficient airframe measured, ArduPlane SITL's plane, holds there)",
         "TECS_CLMB_MAX": f"the envelope's climb_rate_max {env(v.climb_rate_max_m_s, 'm/s')}",
         "TECS_SINK_MAX": f"the envelope's sink_rate_max {env(v.sink_rate_max_m_s, 'm/s')}" + (
             "" if v.sink_rate_at_airspeed_min_m_s is None else

@@ -4,8 +4,9 @@ The fixed-wing envelope of ``Vehicle`` (``airspeed_min_m_s`` … ``bank_max_deg`
 limits, as linear pieces that never allow more than the vehicle may do:
 
 - **Climb and sink**: bounds on v_z, [−min(V_max, sink), min(V_max, climb)].
-- **Maximum speed** |v_xy| ≤ V_h and **bank** |a_xy| ≤ A = g·tan(bank): the regular ``POLYGON_SIDES``-gon
-  *inscribed* in each circle, as rows |u_j·v| ≤ V_h·cos(π/P) for the P/2 directions u_j = (cos 2πj/P, sin 2πj/P).
+- **Maximum speed** |v_xy| ≤ V_h and **bank** |a_xy| ≤ A (g·tan(bank_max), within what the weakest airframe
+  turns at ROLL_LIMIT_DEG, rolled into from the start: ``mavplan.core.turning``; ``Limits.accel_xy``): the
+  regular ``POLYGON_SIDES``-gon *inscribed* in each circle, as rows |u_j·v| ≤ V_h·cos(π/P) for the P/2 directions u_j = (cos 2πj/P, sin 2πj/P).
   It is inside the circle, so no limit is exceeded; it gives away at most 1 − cos(π/P) = 0.48 % (P = 32) of the
   limit, in the directions halfway between two vertices.  Rows that the per-axis box already implies are left out.
 - **Minimum speed** |v_xy| ≥ V_min (non-convex): the horizontal velocity lies outside the regular
@@ -57,6 +58,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from mavplan.core.scenario import Scenario, Vehicle
+from mavplan.core.turning import planned_turn_accel_m_s2, planned_turn_steps_m_s2
 from mavplan.plan.layout import Rows
 
 POLYGON_SIDES = 32
@@ -84,6 +86,12 @@ class Limits:
     reach_rad: np.ndarray | None = None  # (N+1,) step k heads within reach[k] of step 0 (Σ of the δ_m)
     sink_at_speed_min_m_s: float | None = None  # s_lo: the sink limit at V_min of the speed-dependent line ...
     sink_per_speed: float = 0.0  # ... and its slope c (m/s of sink per m/s of speed): rows of the sectors
+    accel_xy_steps_m_s2: np.ndarray | None = None  # (N,) A of step k where it is less (the roll-in), else None
+
+    def accel_xy(self, k: int) -> float:
+        """The bank limit's radius |a_xy| of step k: A, or less in the roll-in from the start."""
+        steps = self.accel_xy_steps_m_s2
+        return float(steps[k]) if steps is not None and k < len(steps) else float(self.accel_max_xy_m_s2)
 
     @property
     def sink_coupled(self) -> bool:
@@ -134,12 +142,20 @@ def limits(scenario: Scenario) -> Limits:
         if math.hypot(vhi[0], vhi[1]) <= vh * math.cos(math.pi / POLYGON_SIDES):
             vh = None  # the per-axis box is inside the polygon already
     acc = amax.copy()
-    ah = veh.turn_accel_max_m_s2
+    ah = planned_turn_accel_m_s2(scenario)
+    ramp = None
     if ah is not None:
         acc[:2] = np.minimum(acc[:2], ah)
-        if math.hypot(acc[0], acc[1]) <= ah * math.cos(math.pi / POLYGON_SIDES):
-            ah = None
-    a_xy = min(math.hypot(acc[0], acc[1]), veh.turn_accel_max_m_s2 or math.inf)
+        a_top = min(ah, math.hypot(acc[0], acc[1]))
+        along = max(veh.accel_max_m_s2 or 0.0, veh.decel_max_m_s2 or 0.0)
+        ramp = np.array(planned_turn_steps_m_s2(scenario, a_top, along))
+        if np.all(ramp >= a_top):
+            ramp = None
+            if math.hypot(acc[0], acc[1]) <= ah * math.cos(math.pi / POLYGON_SIDES):
+                ah = None
+        else:
+            ah = a_top
+    a_xy = min(math.hypot(acc[0], acc[1]), ah or math.inf)
     vmin = veh.airspeed_min_m_s if veh.airspeed_min_m_s else None
     delta, radius = 0.0, 0.0
     if vmin is not None:
@@ -158,7 +174,7 @@ def limits(scenario: Scenario) -> Limits:
             vlo[2] = max(vlo[2], -low)
         else:
             sink_lo, slope = low, (top - low) / (veh.airspeed_max_m_s - vmin)  # type: ignore[operator]
-    return Limits(vlo, vhi, acc, vh, ah, vmin, radius, delta, up, down, floor, reach, sink_lo, slope)
+    return Limits(vlo, vhi, acc, vh, ah, vmin, radius, delta, up, down, floor, reach, sink_lo, slope, ramp)
 
 
 def speed_profile(scenario: Scenario, decel: float, a_xy: float, vmin: float) -> tuple[np.ndarray, np.ndarray]:
@@ -202,10 +218,12 @@ def polygon_violations(lim: Limits, vel: np.ndarray, acc: np.ndarray) -> list[tu
     for kind, radius, w in (("v", lim.speed_max_xy_m_s, vel), ("a", lim.accel_max_xy_m_s2, acc)):
         if radius is None:
             continue
+        if kind == "a" and lim.accel_xy_steps_m_s2 is not None:
+            radius = np.array([lim.accel_xy(k) for k in range(w.shape[0])])[:, None]
         over = np.abs(w @ u.T) - radius * c  # (steps, P/2)
         if kind == "v":
             over[0] = 0.0  # step 0 is the given start, checked against V_h itself
-        for k, j in zip(*np.nonzero(over > TOL * max(radius, 1.0))):
+        for k, j in zip(*np.nonzero(over > TOL * np.maximum(radius, 1.0))):
             out.append((kind, int(k), int(j)))
     return out
 
@@ -220,7 +238,7 @@ def polygon_rows(lim: Limits, layout, rows: Rows, which: list[tuple[str, int, in
             r = lim.speed_max_xy_m_s * c
             rows.add([layout.vel(k, 0), layout.vel(k, 1)], [ux, uy], -r, r)
         else:
-            r = lim.accel_max_xy_m_s2 * c
+            r = lim.accel_xy(k) * c
             rows.add([layout.acc_pos(k, 0), layout.acc_neg(k, 0), layout.acc_pos(k, 1), layout.acc_neg(k, 1)],
                      [ux, -ux, uy, -uy], -r, r)
 

@@ -8,7 +8,9 @@ Checked, with small numerical tolerances (HiGHS's feasibility tolerance is 1e-6 
 - the dynamics (eq. 14) reproduce ``pos_m`` and ``vel_m_s`` from the start state and ``acc_m_s2``;
 - |v_i| ≤ V_max, |a_i| ≤ a_max_i per axis; floor and ceiling at the steps and along the arcs;
 - with an envelope, every step's velocity inside it (|v_xy| within the airspeeds, v_z within climb/sink) and
-  every |a_xy| ≤ g·tan(bank), and the along-track acceleration d|v_xy|/dt within [−decel, accel];
+  every |a_xy| ≤ the planned turn limit (g·tan(bank), within what the least efficient airframe turns at the
+  mission's ROLL_LIMIT_DEG: ``mavplan.core.turning.planned_turn_accel_m_s2``, reached over ROLL_IN_S from the
+  start), and the along-track acceleration d|v_xy|/dt within [−decel, accel];
 - step ``arrival_step`` is on the goal.
 
 ``verify`` returns a ``Report`` listing the problems (empty: safe); ``check`` raises ``UnsafePlanError``.
@@ -25,6 +27,7 @@ from mavplan.core.geometry import arc_intersects_box, points_inside, segment_int
 from mavplan.core.obstacles import plan_problems
 from mavplan.core.scenario import Scenario, envelope_problem
 from mavplan.core.trajectory import Trajectory
+from mavplan.core.turning import planned_turn_accel_m_s2, planned_turn_steps_m_s2
 from mavplan.plan.bounds import initial_state
 
 POS_TOL_M = 1e-4
@@ -75,13 +78,16 @@ def envelope_problems(scenario: Scenario, vel: np.ndarray, acc: np.ndarray) -> l
         if why is not None:
             out.append(f"step {k}: {why}")
             break
-    amax = veh.turn_accel_max_m_s2
-    if amax is not None and acc.shape[0]:
+    cap = planned_turn_accel_m_s2(scenario)
+    if cap is not None and acc.shape[0]:
+        amax = np.array(planned_turn_steps_m_s2(scenario, cap, max(veh.accel_max_m_s2 or 0.0,
+                                                                   veh.decel_max_m_s2 or 0.0)))[:acc.shape[0]]
         ah = np.hypot(acc[:, 0], acc[:, 1])
-        k = int(np.argmax(ah))
-        if ah[k] > amax * (1 + LIMIT_TOL) + 1e-9:
-            out.append(f"step {k}: horizontal acceleration {ah[k]:.4f} m/s² exceeds g·tan(bank_max_deg "
-                       f"{veh.bank_max_deg:g}) = {amax:.4f}")
+        k = int(np.argmax(ah - amax * (1 + LIMIT_TOL)))
+        if ah[k] > amax[k] * (1 + LIMIT_TOL) + 1e-9:
+            out.append(f"step {k}: horizontal acceleration {ah[k]:.4f} m/s² exceeds the planned turn limit "
+                       f"{amax[k]:.4f} (g·tan(bank_max_deg), within the turn at ROLL_LIMIT_DEG, rolled into from the "
+                       "start)")
     if acc.shape[0] and (veh.accel_max_m_s2 is not None or veh.decel_max_m_s2 is not None):
         along = along_track_m_s2(vel, acc)
         for name, sign, lim in (("accel_max_m_s2", 1.0, veh.accel_max_m_s2), ("decel_max_m_s2", -1.0,

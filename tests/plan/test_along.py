@@ -23,13 +23,15 @@ ENVELOPE = ("airspeed_min_m_s", "airspeed_max_m_s", "climb_rate_max_m_s", "sink_
 
 
 def turn(seed: int, dt_s: float = 0.5) -> dict:
-    """A generated envelope scenario (bundled aircraft mpuav) whose goal lies 45-70° off the start heading,
-    with one box beside the straight line: a point mass inside the envelope brakes into that turn."""
+    """A generated envelope scenario (bundled aircraft mpuav) whose goal lies 34-52° off the start heading,
+    200-260 m away, with one box beside the straight line: a point mass inside the envelope brakes into that turn.
+    (Closer and further off, 140-180 m at 45-70°, the turn is beyond what the planner asks of a fixed wing at its
+    ROLL_LIMIT_DEG, ``mavplan.core.turning.planned_turn_accel_m_s2``: proved infeasible.)"""
     rng = np.random.default_rng(seed)
     d = load_scenario(MISSIONS / "paper-1-fw.toml").to_dict()
-    dist = float(rng.uniform(140.0, 180.0))
+    dist = float(rng.uniform(200.0, 260.0))
     bearing = float(rng.uniform(-math.pi, math.pi))
-    off = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.8, 1.2))
+    off = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.6, 0.9))
     speed = float(rng.uniform(15.0, 18.0))
     d["start"] = {"pos_m": [0.0, 0.0, 20.0],
                   "vel_m_s": [speed * math.cos(bearing + off), speed * math.sin(bearing + off), 0.0]}

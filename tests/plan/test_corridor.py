@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from mavplan.core.scenario import scenario_from_dict
+from mavplan.core.turning import planned_turn_accel_m_s2
 from mavplan.plan import corridor
 from mavplan.plan import envelope as env
 from mavplan.plan import model as milp
@@ -22,8 +23,9 @@ from plan.test_along import small_turn, turn, without_along
 def random_along_plan(s, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
     """A random velocity sequence (N+1, 2) and accelerations (N, 2) from the start of ``s`` that keep the
     along-track limit exactly (both ends of every step) and |a_xy| within the per-axis box: each step draws an
-    acceleration and halves it until it fits."""
+    acceleration and halves it until it fits (within the planner's turn limit, ``planned_turn_accel_m_s2``)."""
     lim = env.limits(s)
+    turn_m_s2 = planned_turn_accel_m_s2(s)
     n, dt = s.planner.n_steps, s.planner.dt_s
     lo, hi = -lim.along_decel_max_m_s2, lim.along_accel_max_m_s2
     v = [np.asarray(s.start_vel_m_s, float)[:2]]
@@ -34,6 +36,7 @@ def random_along_plan(s, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarr
             a = a - 3.0 * v[-1] / np.linalg.norm(v[-1])
         for _ in range(60):
             a = np.clip(a, -lim.acc_max_m_s2[:2], lim.acc_max_m_s2[:2])
+            a = a * min(1.0, turn_m_s2 / max(float(np.linalg.norm(a)), 1e-12))
             w = v[-1] + dt * a
             ends = [float(x @ a / np.linalg.norm(x)) for x in (v[-1], w)]
             if min(ends) >= lo - 1e-12 and max(ends) <= hi + 1e-12:

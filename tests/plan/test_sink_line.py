@@ -64,7 +64,7 @@ def test_the_sink_rows_are_inner_and_exact_at_a_sector_centre():
 
 
 def test_search_and_milp_keep_the_line_and_agree():
-    s = descent(4, **LINE)
+    s = descent(3, **LINE)
     steps = reachability_check(s)
     ours = branch.search(s, steps, 60.0)
     res = run_highs(milp.build(s, "mavplan", arrival_steps=steps), 60.0)
@@ -78,9 +78,9 @@ def test_search_and_milp_keep_the_line_and_agree():
 
 
 def test_the_line_changes_the_plan_only_where_it_binds():
-    # seed 4 descends fast at a slow speed without the line: with it, it costs more and keeps it
-    free, held = (plan(descent(4, **kw), time_limit_s=60, quiet=True) for kw in ({}, LINE))
-    assert sink_excess(descent(4, **LINE), free.vel_m_s) > 0.1
+    # seed 3 descends fast at a slow speed without the line: with it, it costs more and keeps it
+    free, held = (plan(descent(3, **kw), time_limit_s=60, quiet=True) for kw in ({}, LINE))
+    assert sink_excess(descent(3, **LINE), free.vel_m_s) > 0.1
     assert held.objective > free.objective + 0.1
     # seed 2's plan keeps the line anyway: the same plan
     free, held = (plan(descent(2, **kw), time_limit_s=60, quiet=True) for kw in ({}, LINE))
