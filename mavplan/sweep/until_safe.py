@@ -40,8 +40,10 @@ within the margin, the accelerations and the envelope).  A flight in wind or tur
 real obstacle, stay above the ground (and the floor height) and reach the goal's waypoint; how far it passes from the
 goal point is reported (the worst such miss, on stderr and in ``Round.worst_goal_miss_m``), not failed, because
 a margin cannot cure it and a fixed wing in a 5 m/s crosswind passes a few metres off any point it is sent to.
-A failure no margin can cure (a calm flight that fails, a windy one that never reaches the goal or hits the
-ground while no obstacle is too close, or weather in which the start state cannot be flown) ends the loop at once.
+A calm flight over an acceleration or envelope limit lowers ``bank_max_deg`` one degree under the mission's
+ROLL_LIMIT_DEG and solves again (``_gentler``).  A failure no margin can cure (a calm flight that fails otherwise,
+a windy one that never reaches the goal or hits the ground while no obstacle is too close, or weather in which the
+start state cannot be flown) ends the loop at once.
 No mission passes → ``ValidationFailed`` (exit 8); nothing is written by the caller.
 """
 
@@ -51,11 +53,12 @@ import argparse
 import math
 import statistics
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 from mavplan.core.scenario import Scenario
 from mavplan.core.trajectory import Trajectory
+from mavplan.core.turning import envelope_roll_limit_deg
 from mavplan.errors import EnvelopeError, InputError, MavplanError, ValidationFailed
 from mavplan.mission.items import Mission
 from mavplan.plan.solve import plan
@@ -226,6 +229,13 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
             grow = {b: round(margins[b] + _step_up(floor_m - c), 9) for b, c in enumerate(clear) if c < floor_m}
         if not grow:
             w, why = blocking[0]
+            if (gentler := _gentler(current, w, why)) is not None:
+                if not quiet:
+                    print(f"{scenario.name}: the flight in {_describe(w)} fails ({why}): bank_max_deg lowered to "
+                          f"{gentler.vehicle.bank_max_deg:g} (ROLL_LIMIT_DEG, and the turns planned within it)",
+                          file=sys.stderr)
+                current = gentler
+                continue
             why = f"the flight in {_describe(w)} fails ({why}), and no obstacle margin cures that"
             if (nxt := retry(why)) is not None:
                 current = nxt
@@ -241,6 +251,21 @@ def plan_until_safe(scenario: Scenario, make_mission: Callable[[Scenario, Trajec
                            f"last (margins {_margins_text(names, last.margins_m)}) kept "
                            f"{last.worst.min_clearance_m:+.2f} m ({_describe(last.worst_weather)}; floor "
                            f"{floor_m:g} m), {last.failed} of {last.flights} flights failed")
+
+
+def _gentler(scenario: Scenario, weather: Weather, why: str) -> Scenario | None:
+    """``scenario`` with ``bank_max_deg`` one degree under its mission's ROLL_LIMIT_DEG when the calm flight failed
+    on an acceleration or envelope limit (None otherwise, or at the 5° floor).  A calm flight over a limit is one
+    that fell behind its plan and caught up at the roll limit (gen-5 of ``bench/flyable_flight.py``: 15.9° of bank
+    at its 15° limit, p99 |a_x| 2.64 m/s² against 2.50): a lower limit lowers that catch-up, and the plan's turns
+    (``mavplan.core.turning.planned_turn_accel_m_s2``) with it."""
+    calm = weather.wind_m_s == 0 and weather.turbulence == "none"
+    if not (calm and scenario.vehicle.has_envelope and ("acceleration p" in why or "leaves the envelope" in why)):
+        return None
+    bank = envelope_roll_limit_deg(scenario) - 1.0
+    if bank < 5.0:
+        return None
+    return replace(scenario, vehicle=replace(scenario.vehicle, bank_max_deg=bank))
 
 
 def _blocking(scenario: Scenario, weather: Weather, r: ValidationReport) -> str | None:
@@ -319,7 +344,9 @@ def from_args(args: argparse.Namespace, scenario: Scenario,
         last = res.rounds[res.chosen]
         names = obstacle_names(scenario)
         kept = "" if res.tail_met else f" (round {res.chosen + 1}'s mission, the tail allowance not met)"
+        bank = res.scenario.vehicle.bank_max_deg
+        bank_text = "" if bank == scenario.vehicle.bank_max_deg else f"; bank_max_deg {bank:g}"
         print(f"{scenario.name}: flown-safe after {len(res.rounds)} round(s){kept}: margins "
-              f"{_margins_text(names, res.margins_m)}; worst flight {last.worst.min_clearance_m:+.2f} m "
+              f"{_margins_text(names, res.margins_m)}{bank_text}; worst flight {last.worst.min_clearance_m:+.2f} m "
               f"({_describe(last.worst_weather)})", file=sys.stderr)
     return res
