@@ -10,6 +10,7 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 
 from mavplan.core.geodesy import deg_to_e7, enu_to_geodetic
 from mavplan.core.geometry import segment_intersects_box
@@ -102,6 +103,9 @@ def fence_items(scenario: Scenario, flown_m: np.ndarray,
         crossed = any(solid_hit(a, b, tall) is not None for a, b in legs)
         if not crossed and loiter_center_m is not None and loiter_radius_m is not None:
             crossed = loiter_band_hit(np.asarray(loiter_center_m), loiter_radius_m, 0.0, (), tall, disc=disc)
+        if not crossed and isinstance(solid, PolygonPrism) and solid.holes_m and len(flown_m):
+            # its outline is fenced, holes and all: a mission flown inside a hole (a courtyard) crosses no piece
+            crossed = bool(np.any(shapely.contains_xy(shapely.Polygon(solid.outline_m), flown_m[:, 0], flown_m[:, 1])))
         if crossed:
             left_out.append(solid_label(scenario, s))
         elif isinstance(solid, Cylinder):  # an exclusion circle: NAV_FENCE_CIRCLE_EXCLUSION, param1 = radius

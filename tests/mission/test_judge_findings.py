@@ -104,3 +104,18 @@ def test_the_goal_of_a_long_leg_mission_is_flown_within_the_margin():
     report = mavplan.fly_and_validate(scenario, build_mission(scenario, traj, MissionOptions(spacing_s=0,
                                                                                                 tolerance_m=5.0)))
     assert report.goal_miss_m <= scenario.planner.safety_margin_m, report.failures
+
+
+def test_a_courtyard_the_whole_mission_flies_in_is_not_fenced():
+    """A polygon's outline is fenced with its holes; a mission inside a hole crosses none of its pieces, so it
+    was fenced and the mission started inside its own exclusion zone."""
+    from mavplan.core.shapes import polygon_prism
+
+    scenario, traj = swerve()
+    court = polygon_prism([(-100, -200), (500, -200), (500, 200), (-100, 200)], 0.0, 30.0,
+                          holes_m=[[(-50, -150), (-50, 150), (450, 150), (450, -150)]], name="court")
+    walled = dataclasses.replace(scenario, solids=(court,))
+    build = plan_mission(walled, traj, MissionOptions(fence=True))
+    assert any("(court) left out" in n for n in build.notes)
+    assert mi.fence_polygons(build.mission) == [mi.fence_polygons(plan_mission(scenario, traj, MissionOptions(
+        fence=True)).mission)[0]]   # the block alone
