@@ -70,6 +70,9 @@ class MissionOptions:
             raise InputError(f"autopilot must be one of {', '.join(AUTOPILOTS)}, got {self.autopilot!r}")
         if self.end not in END_BEHAVIOURS:
             raise InputError(f"end behaviour must be one of {', '.join(END_BEHAVIOURS)}, got {self.end!r}")
+        if self.end == "rtl" and self.autopilot == "px4":  # the RTL leg checked is ArduPlane's (RTL_ALTITUDE -1)
+            raise InputError("end behaviour rtl needs autopilot ardupilot: PX4 returns home at its own "
+                             "RTL_RETURN_ALT (climbing first), a leg mavplan neither sets nor checks; use loiter or land")
         for name in ("takeoff", "fence"):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(f"{name} must be true or false, got {getattr(self, name)!r}")

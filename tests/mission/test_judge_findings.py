@@ -119,3 +119,15 @@ def test_a_courtyard_the_whole_mission_flies_in_is_not_fenced():
     assert any("(court) left out" in n for n in build.notes)
     assert mi.fence_polygons(build.mission) == [mi.fence_polygons(plan_mission(scenario, traj, MissionOptions(
         fence=True)).mission)[0]]   # the block alone
+
+
+def test_rtl_is_refused_for_px4_whose_return_leg_is_not_the_one_checked():
+    """The RTL leg checked is ArduPlane's at the goal's height (RTL_ALTITUDE -1 in the .parm); PX4 gets no
+    parameter file and returns at its RTL_RETURN_ALT, a leg nobody checked."""
+    from mavplan.errors import InputError
+
+    scenario, traj = swerve()
+    with pytest.raises(InputError, match="rtl needs autopilot ardupilot"):
+        build_mission(scenario, traj, MissionOptions(end="rtl", autopilot="px4"))
+    with pytest.raises(InputError, match="rtl needs autopilot ardupilot"):
+        MissionOptions.from_dict({"end": "rtl", "autopilot": "px4"})
