@@ -70,6 +70,13 @@ def _height(props: dict[str, Any], where: str) -> tuple[float, float]:
     raise InputError(f"{where}: no height: give the property z_max_m or height_m (metres)")
 
 
+def _num(v: Any) -> float:
+    """A coordinate or radius: a JSON number, not a string ("8.5") or a boolean (``true`` is not 1 degree)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise TypeError(f"not a number: {v!r}")
+    return float(v)
+
+
 def _rings(coords: Any, where: str) -> list[list[tuple[float, float]]]:
     """A GeoJSON Polygon's rings as [lat, lon] lists (GeoJSON stores [lon, lat, (alt)])."""
     if not isinstance(coords, list) or not coords:
@@ -79,7 +86,7 @@ def _rings(coords: Any, where: str) -> list[list[tuple[float, float]]]:
         if not isinstance(ring, list) or not all(isinstance(p, list) and len(p) >= 2 for p in ring):
             raise InputError(f"{where}: ring {r} is not a list of [lon, lat] positions")
         try:
-            out.append([(float(p[1]), float(p[0])) for p in ring])
+            out.append([(_num(p[1]), _num(p[0])) for p in ring])
         except (TypeError, ValueError):
             raise InputError(f"{where}: ring {r} holds a position that is not numbers") from None
     return out
@@ -163,7 +170,7 @@ def fence_obstacles(doc: dict[str, Any], origin: Origin, ceiling_m: float | None
         if not isinstance(pts, list) or not all(isinstance(v, list) and len(v) == 2 for v in pts):
             raise InputError(f"{where}: polygon must be a list of [lat, lon] pairs")
         try:
-            ll = [(float(a), float(b)) for a, b in pts]
+            ll = [(_num(a), _num(b)) for a, b in pts]
         except (TypeError, ValueError):
             raise InputError(f"{where}: polygon holds a vertex that is not numbers") from None
         solids.append(polygon_prism(latlon_to_xy(origin, ll, where) if len(ll) else [], 0.0, float(ceiling_m or 0),
@@ -173,9 +180,12 @@ def fence_obstacles(doc: dict[str, Any], origin: Origin, ceiling_m: float | None
         circ = c.get("circle")
         centre = circ.get("center") if isinstance(circ, dict) else None
         radius = circ.get("radius") if isinstance(circ, dict) else None
-        if not (isinstance(centre, list) and len(centre) == 2 and isinstance(radius, (int, float))
-                and all(isinstance(v, (int, float)) for v in centre)):
-            raise InputError(f"{where}: expected circle: {{center: [lat, lon], radius: metres}}")
-        xy = latlon_to_xy(origin, [(float(centre[0]), float(centre[1]))], where)[0]
-        solids.append(cylinder(xy, float(radius), 0.0, float(ceiling_m or 0), f"fence circle {k}", where=where))
+        try:
+            if not (isinstance(centre, list) and len(centre) == 2):
+                raise TypeError("no centre")
+            lat, lon, r = _num(centre[0]), _num(centre[1]), _num(radius)
+        except TypeError:
+            raise InputError(f"{where}: expected circle: {{center: [lat, lon], radius: metres}} (numbers)") from None
+        xy = latlon_to_xy(origin, [(lat, lon)], where)[0]
+        solids.append(cylinder(xy, r, 0.0, float(ceiling_m or 0), f"fence circle {k}", where=where))
     return tuple(solids)
