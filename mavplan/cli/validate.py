@@ -117,6 +117,8 @@ def _params(args: argparse.Namespace, mission_path: Path) -> tuple[Any, str]:
 def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.wind) and args.wind >= 0):
         raise InputError(f"--wind must be a speed >= 0 m/s, got {args.wind}")
+    if args.seed < 0:  # numpy's seeding refuses it (a ValueError after the planning)
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
     outs = OutputSet(force=args.force)  # claimed before the flight, written together after it (docs/files.md)
     for out in (args.report, args.track, args.plot):
         if out:
