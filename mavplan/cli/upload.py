@@ -99,6 +99,10 @@ def add_link_arguments(p: argparse.ArgumentParser, set_params: bool = True) -> N
                        "only compared with the vehicle's, and a warning names those that differ")
 
 
+_TIMEOUT_MAX_S = 3600.0
+_RETRIES_MAX = 1000
+
+
 def _check_link_args(args: argparse.Namespace) -> None:
     if args.target_system is not None and not 1 <= args.target_system <= 255:
         raise InputError(f"--target-system must be 1..255, got {args.target_system}")
@@ -106,12 +110,12 @@ def _check_link_args(args: argparse.Namespace) -> None:
         raise InputError(f"--target-component must be 1..255, got {args.target_component}")
     if args.baud is not None and args.baud <= 0:
         raise InputError(f"--baud must be > 0, got {args.baud}")
-    if not args.heartbeat_timeout_s > 0:
-        raise InputError(f"--heartbeat-timeout-s must be > 0 s, got {args.heartbeat_timeout_s}")
-    if not (args.timeout_s > 0 and args.item_timeout_s > 0):
-        raise InputError("--timeout-s and --item-timeout-s must be > 0 s")
-    if args.retries < 0:
-        raise InputError(f"--retries must be >= 0, got {args.retries}")
+    for name, value in (("heartbeat-timeout-s", args.heartbeat_timeout_s), ("timeout-s", args.timeout_s),
+                        ("item-timeout-s", args.item_timeout_s)):  # inf or 1e300 would wait for ever
+        if not 0 < value <= _TIMEOUT_MAX_S:
+            raise InputError(f"--{name} must be within (0, {_TIMEOUT_MAX_S:g}] s, got {value}")
+    if not 0 <= args.retries <= _RETRIES_MAX:
+        raise InputError(f"--retries must be within 0..{_RETRIES_MAX}, got {args.retries}")
 
 
 def _timeouts(args: argparse.Namespace) -> Any:
