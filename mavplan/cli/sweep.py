@@ -10,6 +10,8 @@ Exit 0, or 8 (ValidationFailed) when ``--max-p-enter`` is given and a scenario/l
 from __future__ import annotations
 
 import argparse
+import os
+from pathlib import Path
 
 from mavplan.errors import InputError, ValidationFailed
 from mavplan.sweep.campaign import SweepSettings, check_threshold, load_input, run_sweep
@@ -58,6 +60,29 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _check_out(out: str) -> None:
+    """``--out`` must be a writable folder or one that can be made: a missing one is made now and taken away
+    again, so ``/proc/x`` or a read-only disk is exit 2 before any planning, not an OSError after the flights."""
+    path = Path(out)
+    if path.exists():
+        if not path.is_dir():
+            raise InputError(f"--out {out}: is a file, not a folder")
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise InputError(f"--out {out}: the folder is not writable")
+        return
+    made: list[Path] = []
+    try:
+        for d in [*reversed(path.parents), path]:
+            if not d.exists():
+                d.mkdir()
+                made.append(d)
+    except OSError as exc:
+        raise InputError(f"--out {out}: cannot create the folder: {exc.strerror or exc}") from None
+    finally:
+        for d in reversed(made):
+            d.rmdir()
+
+
 def run(args: argparse.Namespace) -> int:
     if args.seeds < 1:
         raise InputError(f"--seeds must be >= 1, got {args.seeds}")
@@ -72,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.time_limit > 0:
         raise InputError(f"--time-limit must be > 0 s, got {args.time_limit}")
     check_threshold(args.max_p_enter)
+    _check_out(args.out)
     settings = SweepSettings(
         seeds=args.seeds,
         wind_m_s=parse_range(args.wind, "--wind", lo_min=0.0, hi_max=WIND_MAX_M_S),
