@@ -4,6 +4,7 @@ stderr naming the problem, the hierarchy's exit code, no traceback and no file w
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -157,4 +158,57 @@ def test_a_vanishing_cylinder_is_refused_without_a_warning(tmp_path, capsys, rad
 def test_a_validate_option_without_validate_is_refused(tmp_path, capsys, option, value) -> None:  # noqa: ANN001
     s = _scenario(tmp_path)
     _fails(capsys, ["plan", s, "--quiet", "--json", tmp_path / "o.json", option, value], 2, option, "--validate")
+    _only(tmp_path, "s.toml")
+
+
+# ------------------------------------------------------------------ --obstacles: JSON numbers only
+
+_RING = [[8.5466, 47.3985], [8.5467, 47.3985], [8.5467, 47.3986], [8.5466, 47.3985]]
+
+
+@pytest.mark.parametrize("doc, extra, words", [
+    ({"type": "FeatureCollection", "features": [{"type": "Feature", "properties": {"height_m": 5}, "geometry": {
+        "type": "Polygon", "coordinates": [[[True, 47.3985]] + _RING[1:]]}}]}, [], ("feature 0", "not numbers")),
+    ({"type": "FeatureCollection", "features": [{"type": "Feature", "properties": {"height_m": 5}, "geometry": {
+        "type": "Polygon", "coordinates": [[["8.5466", 47.3985]] + _RING[1:]]}}]}, [], ("feature 0", "not numbers")),
+    ({"fileType": "Plan", "geoFence": {"circles": [{"inclusion": False, "circle": {"center": [47.3985, 8.5466],
+                                                                                   "radius": True}}]}},
+     ["--fence-ceiling-m", "30"], ("geoFence.circles[0]", "numbers")),
+    ({"fileType": "Plan", "geoFence": {"circles": [{"inclusion": False, "circle": {"center": [True, 8.5466],
+                                                                                   "radius": 3}}]}},
+     ["--fence-ceiling-m", "30"], ("geoFence.circles[0]", "numbers")),
+    ({"fileType": "Plan", "geoFence": {"polygons": [{"inclusion": False, "polygon": [
+        [True, 8.5466], [47.3985, 8.5467], [47.3986, 8.5467]]}]}}, ["--fence-ceiling-m", "30"],
+     ("geoFence.polygons[0]", "not numbers")),
+])
+def test_an_obstacle_file_number_that_is_a_boolean_or_string_is_refused(tmp_path, capsys, doc, extra,
+                                                                        words) -> None:  # noqa: ANN001
+    s, f = _scenario(tmp_path), tmp_path / "zones.json"
+    f.write_text(json.dumps(doc))
+    _fails(capsys, ["plan", s, "--quiet", "--json", tmp_path / "o.json", "--obstacles", f, *extra], 2, "zones.json",
+           *words)
+    _only(tmp_path, "s.toml", "zones.json")
+
+
+# ------------------------------------------------------------------ option values
+
+def test_validate_refuses_a_negative_seed_before_planning(tmp_path, capsys) -> None:  # noqa: ANN001
+    _fails(capsys, ["validate", _scenario(tmp_path), "--seed", "-1", "--quiet"], 2, "--seed", ">= 0")
+
+
+@pytest.mark.parametrize("option, value", [("--heartbeat-timeout-s", "inf"), ("--heartbeat-timeout-s", "1e300"),
+                                           ("--timeout-s", "inf"), ("--item-timeout-s", "nan"),
+                                           ("--retries", str(10 ** 30))])
+def test_upload_refuses_a_timeout_that_waits_for_ever(tmp_path, capsys, option, value) -> None:  # noqa: ANN001
+    wp = tmp_path / "m.waypoints"
+    wp.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t47.397742\t8.545594\t488.0\t1\n"
+                  "1\t0\t3\t16\t0\t5\t0\t0\t47.3978\t8.5457\t10\t1\n")
+    _fails(capsys, ["upload", wp, "--to", "udpout:127.0.0.1:9", option, value], 2, option)
+
+
+@pytest.mark.parametrize("out", ["/proc/mavplan-audit/sweep", "{d}/s.toml"])
+def test_sweep_refuses_an_out_folder_it_cannot_make_before_planning(tmp_path, capsys, out) -> None:  # noqa: ANN001
+    s = _scenario(tmp_path)
+    _fails(capsys, ["sweep", s, "--out", out.format(d=tmp_path), "--seeds", "1", "--scheduler", "serial", "--quiet"],
+           2, "--out")
     _only(tmp_path, "s.toml")
