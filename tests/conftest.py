@@ -68,6 +68,19 @@ def _paper(n: int):
     return scenario, plan(scenario, time_limit_s=60.0, quiet=True)
 
 
+@functools.lru_cache(maxsize=None)
+def fw_plan_json(name: str) -> Path:
+    """plan.json of ``missions/{name}.toml`` (a fixed-wing one: its first plan can take tens of seconds on a loaded
+    2-core machine) planned once per test session with the default 60 s, written by ``mavplan plan --json``."""
+    import tempfile
+
+    from mavplan.cli import main
+
+    path = Path(tempfile.mkdtemp(prefix="mavplan-fw-")) / f"{name}.json"
+    assert main(["plan", str(MISSIONS / f"{name}.toml"), "--json", str(path), "--quiet"]) == 0
+    return path
+
+
 @pytest.fixture(params=[1, 2, 3], ids=["paper-1", "paper-2", "paper-3"])
 def paper_plan(request):
     """(Scenario, Trajectory) for each of the paper's three scenarios (solved once, cached)."""

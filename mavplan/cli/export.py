@@ -65,7 +65,8 @@ def add_mission_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--takeoff", action="store_true", default=None,
                    help="start with NAV_TAKEOFF and a lead-in onto the start point, heading and height")
     g.add_argument("--lead-in-m", type=float, default=None, metavar="M",
-                   help=f"lead-in length (default {_DEFAULTS.lead_in_m:g} m)")
+                   help="lead-in length (default 400 m; with a fixed-wing envelope at least 6 turn radii at "
+                        "the start speed, so the aircraft is on the line after turning back onto it)")
     g.add_argument("--takeoff-alt-m", type=float, default=None, metavar="M",
                    help="take-off climb height above home (default max(start height, 20 m))")
     g.add_argument("--tolerance-m", type=float, default=None, metavar="M",

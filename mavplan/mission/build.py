@@ -15,7 +15,7 @@ mission in ``mavplan.mission.saved``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -33,8 +33,8 @@ from mavplan.mission.home import AUTOPILOTS, has_home_row
 from mavplan.mission.items import home_item
 from mavplan.mission.legs import (added_leg_blocker, box_label, grown_pieces, leg_hit, real_solid_hit,
                                   solid_clearance_m)
-from mavplan.mission.manoeuvres import (LOITER_WIDEN, default_loiter_radius_m, landing_approach, lead_in,
-                                       loiter_band_hit, loiter_circle)
+from mavplan.mission.manoeuvres import (LEAD_IN_M, LOITER_WIDEN, default_loiter_radius_m, landing_approach, lead_in,
+                                       lead_in_length_m, loiter_band_hit, loiter_circle)
 from mavplan.mission.options import END_BEHAVIOURS, MissionOptions
 from mavplan.mission.params import ardupilot_params, param_notes
 from mavplan.mission.saved import SavedPlan, load_checked_plan, load_saved_plan
@@ -131,16 +131,22 @@ def _takeoff(scenario: Scenario, o: MissionOptions, sel: Selection, out: _Items)
     start 20 m high or more, coincide with the start point, and a flight begun at the start would then fly
     out to the first lead-in point and back.  PX4 uses the position as the climb's course, so it keeps it.
     """
-    lead, h_to = lead_in(scenario, o)
-    climb_top = np.array([0.0, 0.0, h_to])
-    corners = [np.zeros(3), climb_top, *lead, sel.points_m[0]]
     pieces = grown_pieces(scenario)
-    for a, b in zip(corners[:-1], corners[1:]):
-        hit = added_leg_blocker(scenario, a, b, pieces)
-        if hit is not None:
+    # the default length, then (when that is blocked and longer) LEAD_IN_M; a length the user gave, only that
+    tries = [o] if o.lead_in_m is not None or lead_in_length_m(scenario) <= LEAD_IN_M else \
+        [o, replace(o, lead_in_m=LEAD_IN_M)]
+    for i, opt in enumerate(tries):
+        lead, h_to = lead_in(scenario, opt)
+        climb_top = np.array([0.0, 0.0, h_to])
+        corners = [np.zeros(3), climb_top, *lead, sel.points_m[0]]
+        hit = next(((a, b, h) for a, b in zip(corners[:-1], corners[1:])
+                    if (h := added_leg_blocker(scenario, a, b, pieces)) is not None), None)
+        if hit is None:
+            break
+        if i == len(tries) - 1:
+            a, b, h = hit
             raise UnsafePlanError(f"the take-off lead-in leg {np.round(a, 1).tolist()} → {np.round(b, 1).tolist()} "
-                                  f"enters {hit} grown by the safety margin; "
-                                  f"change --lead-in-m or start airborne")
+                                  f"enters {h} grown by the safety margin; change --lead-in-m or start airborne")
     if has_home_row(o.autopilot):
         out.add(mi.CMD_NAV_TAKEOFF, frame=mi.FRAME_GLOBAL_RELATIVE_ALT_INT, z_alt_m=round(float(h_to), 3),
                 param1=TAKEOFF_MIN_PITCH_DEG)

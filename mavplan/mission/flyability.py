@@ -5,18 +5,18 @@ demand towards it no faster than half the energy-rate limits (``AP_TECS::_update
 most 0.5·g·TECS_SINK_MIN / V and speeds up by at most 0.5·g·TECS_CLMB_MAX / V.  A point-mass plan that brakes along
 its track to tighten a turn (its per-axis a_max allows it) is then flown faster than planned, and following the
 plan's curvature κ at the flown speed V needs V²·κ of lateral acceleration.  Where that exceeds what
-ROLL_LIMIT_DEG allows (g·tan), the aircraft flies wide of the plan, or banks past the acceleration the plan assumed.
+ROLL_LIMIT_DEG lets the weakest airframe hold (0.7·g·tan, ``mavplan.core.turning``), the aircraft flies wide of the plan, or banks past the acceleration the plan assumed.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from mavplan.core.aircraft import G_M_S2
 from mavplan.core.trajectory import Trajectory
+from mavplan.core.turning import held_turn_m_s2
 
 TECS_SINK_MIN_DEFAULT_M_S = 2.0
 """ArduPlane's default TECS_SINK_MIN (the mission's .parm leaves it: it is the airframe's idle sink)."""
@@ -28,7 +28,7 @@ class TurnDemand:
 
     ``t_s``: when; ``plan_speed_m_s`` / ``flown_speed_m_s``: the planned horizontal speed and the airspeed TECS can
     have reached by then; ``lateral_m_s2``: flown speed² × the plan's curvature there; ``bank_limit_m_s2``:
-    g·tan(ROLL_LIMIT_DEG); ``brake_m_s2``: the plan's largest along-track deceleration; ``tecs_brake_m_s2``: the
+    what the weakest airframe turns at ROLL_LIMIT_DEG (0.7·g·tan, ``mavplan.core.turning``); ``brake_m_s2``: the plan's largest along-track deceleration; ``tecs_brake_m_s2``: the
     largest TECS demands at the start speed.
     """
 
@@ -80,6 +80,6 @@ def turn_demand(traj: Trajectory, cruise_m_s: float, roll_limit_deg: float, clmb
     return TurnDemand(
         t_s=float(traj.t_s[k]), plan_speed_m_s=float(speed_xy[k]) if len(a) else 0.0,
         flown_speed_m_s=float(flown[k]) if len(a) else 0.0, lateral_m_s2=float(lateral[k]) if len(a) else 0.0,
-        bank_limit_m_s2=G_M_S2 * math.tan(math.radians(roll_limit_deg)),
+        bank_limit_m_s2=held_turn_m_s2(roll_limit_deg),
         brake_m_s2=float(max(-float(np.min(along)), 0.0)) if len(a) else 0.0,
         tecs_brake_m_s2=0.5 * G_M_S2 * sink_min_m_s / v0)

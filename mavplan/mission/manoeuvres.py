@@ -14,7 +14,7 @@ from mavplan.core.scenario import Scenario
 from mavplan.errors import InputError, UnsafePlanError
 from mavplan.mission.legs import G_M_S2, added_leg_blocker, grown_pieces, ring_clearance, ring_conflict, ring_solid_hit
 from mavplan.mission.options import MissionOptions
-from mavplan.mission.turns import TURN_EFFICIENCY, envelope_roll_limit_deg
+from mavplan.mission.turns import TURN_EFFICIENCY, envelope_roll_limit_deg, held_turn_m_s2
 
 LOITER_BANK_DEG = 30.0
 """Bank of the default loiter circle (``default_loiter_radius_m``)."""
@@ -55,6 +55,27 @@ def _horizontal_unit(v: np.ndarray, what: str) -> np.ndarray:
         raise InputError(f"{what}: horizontal speed {norm:.2f} m/s is too low to give a heading")
     return h / norm
 
+LEAD_IN_M = 400.0
+"""The lead-in's length without a fixed-wing envelope (and its least length with one)."""
+LEAD_IN_TURN_RADII = 6.0
+"""With a fixed-wing envelope the lead-in is at least this many turn radii R = v²/(0.7·g·tan ROLL_LIMIT_DEG) at the
+start's horizontal speed.  After the take-off the aircraft flies out to the lead-in's far end and turns back onto
+it, swinging out by up to 2R; the lead-in must be long enough to settle on the line.  Measured in ArduPlane
+4.6.2 SITL (12/15, paper-1-fw, ROLL_LIMIT_DEG 15 at 13.4 m/s: R ≈ 90 m): with 400 m the swing passed the next two
+lead-in waypoints 146 m off the line, and the aircraft reached the start still turning and flew 10-12 m off the plan
+for its first 7 s (the emulation, which starts on the plan, 0.3 m)."""
+
+
+def lead_in_length_m(scenario: Scenario) -> float:
+    """The default lead-in length (m): ``LEAD_IN_M``, with a fixed-wing envelope at least ``LEAD_IN_TURN_RADII``
+    turn radii at the start's horizontal speed, whole 10 m up."""
+    if not scenario.vehicle.has_envelope:
+        return LEAD_IN_M
+    v = float(np.hypot(*np.asarray(scenario.start_vel_m_s, float)[:2]))
+    radius = v * v / held_turn_m_s2(envelope_roll_limit_deg(scenario))
+    return max(LEAD_IN_M, 10.0 * math.ceil(LEAD_IN_TURN_RADII * radius / 10.0))
+
+
 def lead_in(scenario: Scenario, o: MissionOptions) -> tuple[np.ndarray, float]:
     """ENU points (3, 3) of the lead-in, farthest first, and the take-off altitude (m above home)."""
     start = np.asarray(scenario.start_pos_m, float)
@@ -69,8 +90,9 @@ def lead_in(scenario: Scenario, o: MissionOptions) -> tuple[np.ndarray, float]:
         if ceiling is not None and h_to > ceiling:
             raise InputError(f"takeoff_alt_m {h_to:g} m is above the scenario's ceiling_z_m {ceiling:g} m")
     pts = []
+    length = lead_in_length_m(scenario) if o.lead_in_m is None else float(o.lead_in_m)
     for frac in (1.0, 2.0 / 3.0, 1.0 / 3.0):
-        d = o.lead_in_m * frac
+        d = length * frac
         z = start[2] + max(-slope * d, (h_to - start[2]) * frac)
         if ceiling is not None:
             z = min(z, ceiling)

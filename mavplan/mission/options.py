@@ -32,7 +32,8 @@ class MissionOptions:
     ``"land"`` (DO_LAND_START → approach waypoint → NAV_LAND at home).
     ``takeoff``: start with NAV_TAKEOFF and a lead-in of ``lead_in_m`` along the start heading that
     brings the aircraft onto the start point, heading and height (climbing first to ``takeoff_alt_m``,
-    default max(start height, 20 m), never above the ceiling).
+    default max(start height, 20 m), never above the ceiling).  ``lead_in_m`` None: ``LEAD_IN_M``, with a
+    fixed-wing envelope at least ``LEAD_IN_TURN_RADII`` turn radii (``mavplan.mission.manoeuvres.lead_in_length_m``).
     ``tolerance_m``: largest allowed distance between a leg and the planned trajectory (default: the
     scenario's safety margin).  ``spacing_s``: largest planned time between waypoints; ``None`` or 0
     means no limit (fewest waypoints: long chords, which SITL tracked worse).  ``envelope_spacing_s``: the same
@@ -51,7 +52,7 @@ class MissionOptions:
     autopilot: Autopilot = "ardupilot"
     end: EndBehaviour = "loiter"
     takeoff: bool = False
-    lead_in_m: float = 400.0
+    lead_in_m: float | None = None
     takeoff_alt_m: float | None = None
     tolerance_m: float | None = None
     spacing_s: float | None = 1.0
@@ -76,9 +77,8 @@ class MissionOptions:
         for name in ("takeoff", "fence"):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(f"{name} must be true or false, got {getattr(self, name)!r}")
-        positive = {"lead_in_m": self.lead_in_m, "land_approach_m": self.land_approach_m,
-                    "land_glide_deg": self.land_glide_deg}
-        optional_positive = {"takeoff_alt_m": self.takeoff_alt_m, "acceptance_radius_m": self.acceptance_radius_m,
+        positive = {"land_approach_m": self.land_approach_m, "land_glide_deg": self.land_glide_deg}
+        optional_positive = {"lead_in_m": self.lead_in_m, "takeoff_alt_m": self.takeoff_alt_m, "acceptance_radius_m": self.acceptance_radius_m,
                              "loiter_radius_m": self.loiter_radius_m, "speed_step_m_s": self.speed_step_m_s}
         for name, v in {**positive, **{k: v for k, v in optional_positive.items() if v is not None}}.items():
             if not (_is_number(v) and math.isfinite(v) and v > 0):

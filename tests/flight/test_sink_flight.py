@@ -21,7 +21,7 @@ from conftest import MISSIONS  # noqa: E402  (tests/ is on sys.path under pytest
 def test_paper_2_fw_with_a_grown_margin_ends_at_the_goal_in_its_calm_flight():
     scenario = load_scenario(MISSIONS / "paper-2-fw.toml").with_margins({0: 10.5})
     assert scenario.vehicle.sink_rate_at_airspeed_min_m_s is not None  # the bundled aircraft's line
-    traj = plan(scenario, time_limit_s=20.0, quiet=True)
+    traj = plan(scenario, time_limit_s=60.0, quiet=True)
     speed = np.hypot(traj.vel_m_s[:, 0], traj.vel_m_s[:, 1])
     assert all(-traj.vel_m_s[k, 2] <= scenario.vehicle.sink_limit_m_s(float(speed[k])) + 1e-6
                for k in range(1, len(speed)))

@@ -9,6 +9,7 @@ import math
 
 import pytest
 
+from conftest import fw_plan_json
 from mavplan.cli import main
 from mavplan.io.qgc_plan import YAW_PARAM4_COMMANDS, write_plan
 from mavplan.io.wpl import write_waypoints
@@ -53,10 +54,11 @@ def test_a_loiter_ended_qgc_plan_uploads_to_an_arduplane(tmp_path, paper_plan_of
         assert stored and stored[0].param4 == 0.0
 
 
+@pytest.mark.slow
 def test_envelope_parm_airspeed_min_is_a_whole_number(tmp_path, capsys):
     # AIRSPEED_MIN is an AP_Int16 in ArduPlane 4.6: 11.5 read back 11 and every -fw upload with --set-params exited 7
     parm = tmp_path / "fw.parm"
-    code = main(["plan", "missions/paper-2-fw.toml", "--params", str(parm), "--quiet", "--time-limit", "20"])
+    code = main(["export", str(fw_plan_json("paper-2-fw")), "--params", str(parm), "--quiet"])
     assert code == 0, capsys.readouterr().err
     values = dict(line.split()[:2] for line in parm.read_text().splitlines() if line and not line.startswith("#"))
     assert float(values["AIRSPEED_MIN"]).is_integer()

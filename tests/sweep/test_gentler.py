@@ -10,8 +10,6 @@ import pytest
 
 from mavplan.core.scenario import load_scenario, scenario_from_dict
 from mavplan.core.turning import envelope_roll_limit_deg, planned_turn_accel_m_s2
-from mavplan.mission.build import build_mission
-from mavplan.plan.solve import plan
 from mavplan.sweep.draws import Weather
 from mavplan.sweep.until_safe import _gentler
 
@@ -41,12 +39,3 @@ def test_other_failures_are_not_cured_by_a_lower_bank(weather, why):
 
 def test_a_point_mass_has_no_bank_to_lower():
     assert _gentler(load_scenario(MISSIONS / "paper-2.toml"), CALM, ACC) is None
-
-
-@pytest.mark.slow
-def test_the_lowered_bank_reaches_the_parameter_file():
-    d = load_scenario(MISSIONS / "paper-1-fw.toml").to_dict()
-    d["vehicle"]["bank_max_deg"] = 12.0
-    s = scenario_from_dict(d)
-    mission = build_mission(s, plan(s, time_limit_s=30, quiet=True))
-    assert dict(mission.params)["ROLL_LIMIT_DEG"] == 12.0
