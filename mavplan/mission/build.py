@@ -207,7 +207,7 @@ def _end(scenario: Scenario, o: MissionOptions, goal: np.ndarray, v_goal: np.nda
         return None, loiter_r
     app, land = landing_approach(scenario, goal, o)
     out.add(mi.CMD_DO_LAND_START, land)
-    out.add(mi.CMD_NAV_WAYPOINT, app, param2=float(fit_radius(np.array([o.land_approach_m]))[0]))
+    out.add(mi.CMD_NAV_WAYPOINT, app, param2=float(fit_radius(np.array([np.linalg.norm(app[:2] - land[:2])]))[0]))
     out.add(mi.CMD_NAV_LAND, land)
     flown += [app, land]
     return None, None

@@ -168,17 +168,25 @@ def loiter_circle(scenario: Scenario, goal: np.ndarray, v_goal: np.ndarray,
 def landing_approach(scenario: Scenario, goal: np.ndarray, o: MissionOptions) -> tuple[np.ndarray, np.ndarray]:
     """Approach point and landing point (ENU, each (3,)): landing at home, heading chosen to clear the boxes.
 
+    The approach point is ``land_approach_m`` out on the ``land_glide_deg`` glide, nearer on the same glide when
+    that height is above the scenario's ceiling (FENCE_ALT_MAX with ``--fence``: a breach is an RTL).
+
     Every heading in 10° steps is tried; legs goal→approach→touchdown must clear the inflated boxes and
     the turn onto final at the approach point must be at most 150°.  The cost is the path length plus
     50 m per radian of that turn (a turn is flown wide); the cheapest heading is taken.
     """
     pieces = grown_pieces(scenario)
     land = np.zeros(3)
-    h_app = o.land_approach_m * math.tan(math.radians(o.land_glide_deg))
+    slope = math.tan(math.radians(o.land_glide_deg))
+    h_app = o.land_approach_m * slope
+    ceiling = scenario.planner.ceiling_z_m
+    if ceiling is not None and 0.0 < ceiling < h_app:   # on the same glide, nearer: above the ceiling is its fence
+        h_app = float(ceiling)
+    approach_m = h_app / slope
     best = None
     for deg in range(0, 360, 10):
         u = np.array([math.cos(math.radians(deg)), math.sin(math.radians(deg)), 0.0])
-        app = land - u * o.land_approach_m + np.array([0.0, 0.0, h_app])
+        app = land - u * approach_m + np.array([0.0, 0.0, h_app])
         inbound = app - goal
         turn = 0.0
         if np.linalg.norm(inbound[:2]) > 1e-6:
@@ -189,7 +197,7 @@ def landing_approach(scenario: Scenario, goal: np.ndarray, o: MissionOptions) ->
         if added_leg_blocker(scenario, goal, app, pieces) is not None or \
                 added_leg_blocker(scenario, app, land, pieces) is not None:
             continue
-        cost = float(np.linalg.norm(inbound)) + o.land_approach_m + 50.0 * turn
+        cost = float(np.linalg.norm(inbound)) + approach_m + 50.0 * turn
         if best is None or cost < best[0]:
             best = (cost, app)
     if best is None:

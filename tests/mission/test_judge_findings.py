@@ -131,3 +131,16 @@ def test_rtl_is_refused_for_px4_whose_return_leg_is_not_the_one_checked():
         build_mission(scenario, traj, MissionOptions(end="rtl", autopilot="px4"))
     with pytest.raises(InputError, match="rtl needs autopilot ardupilot"):
         MissionOptions.from_dict({"end": "rtl", "autopilot": "px4"})
+
+
+def test_the_landing_approach_stays_under_the_ceiling():
+    """The approach point was 300 m out at 26.2 m (5° glide) whatever the ceiling: under a 20 m ceiling, with
+    --fence its FENCE_ALT_MAX, the landing breached the fence (an RTL).  Now it is nearer on the same glide."""
+    scenario, traj = swerve()
+    capped = dataclasses.replace(scenario, planner=dataclasses.replace(scenario.planner, ceiling_z_m=20.0))
+    build = plan_mission(capped, traj, MissionOptions(end="land", fence=True))
+    app, land = mission_enu(build.mission, capped.origin)[-2:]
+    assert app[2] <= 20.0 + 0.01 and dict(build.mission.params)["FENCE_ALT_MAX"] == 20.0
+    assert np.degrees(np.arctan2(app[2], np.linalg.norm(app[:2]))) == pytest.approx(5.0, abs=0.01)
+    uncapped = mission_enu(build_mission(scenario, traj, MissionOptions(end="land")), scenario.origin)[-2]
+    assert np.linalg.norm(uncapped[:2]) == pytest.approx(300.0, abs=0.01) and uncapped[2] > 26.0
