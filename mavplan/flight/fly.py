@@ -205,7 +205,8 @@ def fly_mission(scenario: Scenario, mission: mi.Mission,
     r_e = a_wgs / math.sqrt(1 - e2 * s_lat * s_lat) * math.cos(math.radians(lat0))
 
     def read_pos() -> np.ndarray:
-        return np.array([start[0] + math.radians(fdm["position/long-gc-deg"] - lon0) * r_e,
+        dlon = (fdm["position/long-gc-deg"] - lon0 + 180.0) % 360.0 - 180.0   # across lon 180 too
+        return np.array([start[0] + math.radians(dlon) * r_e,
                          start[1] + math.radians(fdm["position/lat-geod-deg"] - lat0) * r_n,
                          start[2] + (fdm["position/h-sl-ft"] * FT - alt0)])
 

@@ -26,11 +26,10 @@ safety_margin_m = 3.0
 
 
 @pytest.mark.sim
-@pytest.mark.xfail(strict=False, reason="open (owned by the flight stage): mavplan/flight/fly.py read_pos() takes "
-                   "long-gc-deg - lon0 unwrapped, so a flight across lon 180 jumps 16,663 km west and times out")
 def test_a_flight_across_the_antimeridian_reaches_the_goal(tmp_path):
-    """A straight 350 m east from 46 m west of lon 180 (origin 179.999° E, 65.5° N): the mission's items are right
-    (pymap3d wraps), but the flown track ended at x = -16,663,472 m after 108 s (goal miss 204 m)."""
+    """A straight 350 m east from 46 m west of lon 180 (origin 179.999° E, 65.5° N): the mission's items were right
+    (pymap3d wraps), but the flown track ended at x = -16,663,472 m after 108 s (goal miss 204 m): the flight's
+    position took long-gc-deg - lon0 unwrapped (mavplan/flight/fly.py ``read_pos``)."""
     import mavplan
 
     path = tmp_path / "wrap.toml"
