@@ -49,7 +49,8 @@ def build_fence(scenario: Scenario, flown_m: np.ndarray, loiter_center_m: np.nda
     FENCE_ENABLE 1 turns it on, FENCE_ACTION 1 returns to launch on a breach.
     """
     items, left_out = fence_items(scenario, flown_m, loiter_center_m, loiter_radius_m, loiter_disc)
-    notes = [f"fence: {label} left out: the mission flies over it, and a fence is 2-D" for label in left_out]
+    notes = [f"fence: {label} left out: the mission crosses its footprint grown by the safety margin (over it, "
+             f"inside it or close by), and a fence is 2-D" for label in left_out]
     fence_type = FENCE_TYPE_POLYGON if items else 0
     params: list[tuple[str, float]] = []
     ceiling = scenario.planner.ceiling_z_m

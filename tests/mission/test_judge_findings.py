@@ -69,7 +69,8 @@ def test_a_fence_leaves_out_what_the_loiter_band_flies_over():
     assert r == 40.0
     under = 1 if float(np.dot(center[:2] - goal[:2], away)) > 0 else 2
     assert [n for n in build.notes if "left out" in n] == \
-        [f"fence: obstacles[{under}] ({sheds[under - 1].name}) left out: the mission flies over it, and a fence is 2-D"]
+        [f"fence: obstacles[{under}] ({sheds[under - 1].name}) left out: the mission crosses its footprint grown by "
+         "the safety margin (over it, inside it or close by), and a fence is 2-D"]
     assert len(mi.fence_polygons(build.mission)) == 2          # the block and the other shed
 
 
