@@ -31,6 +31,8 @@ from typing import Any
 from mavplan.errors import InputError
 
 _SIGNALS = tuple(s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None)
+READ_MAX_BYTES = 128 << 20
+"""The largest input file read (128 MiB)."""
 _INT_DIGITS = 300  # a JSON integer with more digits is read as a float (10**309 and beyond: inf, refused later)
 
 
@@ -38,7 +40,11 @@ def read_text(path: str | Path, what: str) -> str:
     """The UTF-8 text of an input file (a BOM is dropped); ``InputError`` names the file and what it should be."""
     path = Path(path)
     try:
-        return path.read_bytes().decode("utf-8-sig")
+        with path.open("rb") as f:
+            raw = f.read(READ_MAX_BYTES + 1)  # bounded: /dev/zero or an endless pipe is no input file
+        if len(raw) > READ_MAX_BYTES:
+            raise InputError(f"{path}: larger than {READ_MAX_BYTES >> 20} MiB, not a {what} file")
+        return raw.decode("utf-8-sig")
     except FileNotFoundError:
         raise InputError(f"{path}: no such {what} file") from None
     except IsADirectoryError:
@@ -77,6 +83,14 @@ def check_writable(path: str | Path, force: bool) -> Path:
     existing ancestor must be a writable folder.
     """
     path = Path(path)
+    try:
+        return _check_writable(path, force)
+    except OSError as exc:  # a name too long for the filesystem, a loop of links: one line, not exit 1
+        raise InputError(f"{str(path)[:80]}{'...' if len(str(path)) > 80 else ''}: cannot write: "
+                         f"{exc.strerror or exc}") from None
+
+
+def _check_writable(path: Path, force: bool) -> Path:
     if path.is_dir():
         raise InputError(f"{path}: is a directory, not an output file")
     if path.is_symlink():  # the rename would replace the link (/dev/stdout), not write where it points
