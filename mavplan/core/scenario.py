@@ -19,6 +19,7 @@ from mavplan.errors import EnvelopeError, InputError
 from mavplan.core.aircraft import AIRCRAFT, G_M_S2
 from mavplan.core.files import read_text
 from mavplan.core.geodesy import Origin  # the ENU frame's origin lives with the ENU conversion; re-exported here
+from mavplan.core.shapes import COORD_LIMIT_M
 from mavplan.core.obstacles import Solid, check_clear, check_name, is_solid_table, parse_solid, solid_to_dict
 
 Vec3 = tuple[float, float, float]
@@ -270,6 +271,8 @@ class _Checker:
         if len(value) != 3:
             raise self.fail(where, f"expected 3 numbers [x, y, z], got {len(value)}")
         a, b, c = (self.number(v, f"{where}[{i}]", positive=positive) for i, v in enumerate(value))
+        if max(abs(a), abs(b), abs(c)) > COORD_LIMIT_M:  # beyond the Earth: the planner's numbers overflow
+            raise self.fail(where, f"{[a, b, c]} is beyond ±{COORD_LIMIT_M:g} (a typo?)")
         return (a, b, c)
 
 

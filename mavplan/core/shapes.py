@@ -36,6 +36,10 @@ from mavplan.errors import InputError
 CYLINDER_SIDES = 16
 """Sides K of the polygon a cylinder is planned as (circumscribed: apothem = radius)."""
 _EPS = 1e-9
+COORD_LIMIT_M = 1e8
+"""The largest coordinate, height or radius (metres) of any obstacle, start or goal: beyond the Earth (a typo), and
+the planner's products of such numbers overflow."""
+_SAME_POINT_M = 1e-6  # outline points closer than this are one point
 MIN_RADIUS_M = 1e-3
 """The smallest cylinder radius accepted (a smaller one is a typo, and its 16-gon degenerates)."""
 
@@ -248,9 +252,11 @@ def _points(pts, where: str, what: str) -> XY:  # noqa: ANN001 - a sequence of (
         x, y = (float(c) for c in v)
         if not (math.isfinite(x) and math.isfinite(y)):
             raise InputError(f"{where}: {what} holds a non-finite point {[x, y]}")
-        if not out or (x, y) != out[-1]:
+        if max(abs(x), abs(y)) > COORD_LIMIT_M:
+            raise InputError(f"{where}: {what} holds the point {[x, y]}, beyond ±{COORD_LIMIT_M:g} m (a typo?)")
+        if not out or math.dist((x, y), out[-1]) > _SAME_POINT_M:  # within 1 µm: one point (a sliver edge broke the pieces)
             out.append((x, y))
-    if len(out) > 1 and out[0] == out[-1]:
+    if len(out) > 1 and math.dist(out[0], out[-1]) <= _SAME_POINT_M:
         out.pop()  # a closed ring (GeoJSON, QGC) repeats its first point
     if len(out) < 3:
         raise InputError(f"{where}: {what} has {len(out)} distinct points; a polygon needs at least 3")
@@ -260,6 +266,8 @@ def _points(pts, where: str, what: str) -> XY:  # noqa: ANN001 - a sequence of (
 def _heights(z_min_m: float, z_max_m: float, where: str) -> None:
     if not (math.isfinite(z_min_m) and math.isfinite(z_max_m)):
         raise InputError(f"{where}: z_min_m {z_min_m} / z_max_m {z_max_m} must be finite")
+    if max(abs(z_min_m), abs(z_max_m)) > COORD_LIMIT_M:
+        raise InputError(f"{where}: z_min_m {z_min_m:g} / z_max_m {z_max_m:g} beyond ±{COORD_LIMIT_M:g} m (a typo?)")
     if not z_max_m > z_min_m:
         raise InputError(f"{where}: zero or negative height: z_max_m {z_max_m:g} is not above z_min_m {z_min_m:g}")
 
@@ -294,6 +302,8 @@ def cylinder(center_m, radius_m: float, z_min_m: float, z_max_m: float, name: st
         raise InputError(f"{where}: the centre and radius must be finite")
     if not radius_m > 0:
         raise InputError(f"{where}: radius_m must be > 0, got {radius_m:g}")
+    if max(radius_m, abs(cx), abs(cy)) > COORD_LIMIT_M:
+        raise InputError(f"{where}: radius {radius_m:g} m at {[cx, cy]} is beyond ±{COORD_LIMIT_M:g} m (a typo?)")
     least = max(MIN_RADIUS_M, 1e-9 * max(abs(cx), abs(cy)))  # below it the 16-gon's corners coincide
     if radius_m < least:
         raise InputError(f"{where}: radius_m {radius_m:g} is too small to plan around (at least {least:g} m)")
@@ -356,4 +366,4 @@ def convex_pieces(poly: Polygon) -> list[XY]:
             for ek in edges(union):
                 edge_owner.setdefault(ek, set()).add(i)
             merged = True
-    return [_ring(p) for p in pieces.values()]
+    return [r for r in map(_ring, pieces.values()) if len(r) >= 3]  # a sliver of collinear points is no piece
