@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from mavplan.cli import export, upload
@@ -50,10 +51,23 @@ def _check_validate_only(args: argparse.Namespace) -> None:
             raise InputError(f"--{name.replace('_', '-')} is an option of --validate; add --validate or leave it out")
 
 
+def _check_fence_ceiling(args: argparse.Namespace) -> None:
+    """--fence-ceiling-m is the height of a --obstacles geofence: alone it would be ignored in silence."""
+    top = args.fence_ceiling_m
+    if top is None:
+        return
+    if not args.obstacles:
+        raise InputError("--fence-ceiling-m is the height of an --obstacles FILE.plan's geofence; add --obstacles "
+                         "or leave it out")
+    if not (math.isfinite(top) and top > 0):
+        raise InputError(f"--fence-ceiling-m must be a finite height > 0 m, got {top}")
+
+
 def run(args: argparse.Namespace) -> int:
     if not args.time_limit > 0:
         raise InputError(f"--time-limit must be > 0 s, got {args.time_limit}")
     _check_validate_only(args)
+    _check_fence_ceiling(args)
     scenario = load_scenario(args.scenario)
     if args.obstacles:  # polygons and cylinders from a map file or a QGC geofence (mavplan.io.obstacles_file)
         ceiling = args.fence_ceiling_m if args.fence_ceiling_m is not None else scenario.planner.ceiling_z_m
