@@ -187,6 +187,10 @@ def open_upload_link(args: argparse.Namespace) -> Any:
     parse_url(url, args.baud)
     _check_link_args(args)
     _timeouts(args)
+    if args.set_params:  # a missing or bad FILE.parm: exit 2 now, before the plan's files are written
+        check_params(read_params(args.set_params), args.set_params)
+    elif args.set_params == "" and getattr(args, "autopilot", None) == "px4":
+        raise InputError("--set-params: a px4 mission carries no ArduPilot parameters; pass --set-params FILE.parm")
     return _connect(args, url)
 
 
