@@ -60,6 +60,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+SEEDS_MAX = 1_000_000
+
+
 def _check_out(out: str) -> None:
     """``--out`` must be a writable folder or one that can be made: a missing one is made now and taken away
     again, so ``/proc/x`` or a read-only disk is exit 2 before any planning, not an OSError after the flights."""
@@ -84,8 +87,11 @@ def _check_out(out: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.seeds < 1:
-        raise InputError(f"--seeds must be >= 1, got {args.seeds}")
+    if not 1 <= args.seeds <= SEEDS_MAX:  # 10**12 seeds spent minutes building the task list
+        raise InputError(f"--seeds must be within 1..{SEEDS_MAX}, got {args.seeds}")
+    if args.scenario and any(Path(i).suffix.lower() == ".toml" for i in args.inputs):
+        toml = next(i for i in args.inputs if Path(i).suffix.lower() == ".toml")
+        raise InputError(f"{toml}: is a scenario file already; --scenario is for mission files")
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
     if args.batch_size is not None and args.batch_size < 1:
