@@ -212,3 +212,58 @@ def test_sweep_refuses_an_out_folder_it_cannot_make_before_planning(tmp_path, ca
     _fails(capsys, ["sweep", s, "--out", out.format(d=tmp_path), "--seeds", "1", "--scheduler", "serial", "--quiet"],
            2, "--out")
     _only(tmp_path, "s.toml")
+
+
+# ------------------------------------------------------------------ round 2: paths, sizes, magnitudes
+
+def test_a_file_name_too_long_for_the_filesystem_is_one_line(tmp_path, capsys) -> None:  # noqa: ANN001
+    s = _scenario(tmp_path)
+    _fails(capsys, ["plan", s, "--quiet", "--json", tmp_path / ("a" * 300 + ".json")], 2, "File name too long")
+    _only(tmp_path, "s.toml")
+
+
+def test_an_endless_input_is_refused_not_read_for_ever(capsys) -> None:  # noqa: ANN001
+    _fails(capsys, ["plan", "/dev/zero", "--quiet"], 2, "/dev/zero", "larger than")
+
+
+@pytest.mark.parametrize("obstacle, words", [
+    ("min_m = [1e300, 1e300, 0]\nmax_m = [1.1e300, 1.1e300, 1]", ("obstacles[1].min_m", "beyond")),
+    ("polygon_m = [[60, -60], [70, -60], [70, -50]]\nz_min_m = -1e308\nz_max_m = 1e308", ("obstacles[1]", "beyond")),
+    ("polygon_m = [[1e12, 0], [1e12, 1], [0, 1]]\nz_max_m = 5.0", ("obstacles[1]", "beyond")),
+    ("center_m = [1e12, 0]\nradius_m = 1.0\nz_max_m = 5.0", ("obstacles[1]", "beyond")),
+])
+def test_a_coordinate_beyond_the_earth_is_refused(tmp_path, capsys, obstacle, words) -> None:  # noqa: ANN001
+    _fails(capsys, ["plan", _scenario(tmp_path, SCEN + "[[obstacles]]\n" + obstacle + "\n"), "--quiet"], 2, *words)
+
+
+def test_a_start_a_billion_metres_out_is_refused(tmp_path, capsys) -> None:  # noqa: ANN001
+    s = _scenario(tmp_path, SCEN.replace("pos_m = [-40.0, 15.0, 10.0]", "pos_m = [1e9, 15.0, 10.0]"))
+    _fails(capsys, ["plan", s, "--quiet"], 2, "start.pos_m", "beyond")
+
+
+def test_a_polygon_with_points_a_hair_apart_is_planned(tmp_path, capsys) -> None:  # noqa: ANN001
+    s = _scenario(tmp_path, SCEN + "[[obstacles]]\npolygon_m = [[60, 60], [70, 60], [70, 60.0000000000001], "
+                  "[70, 70]]\nz_max_m = 5.0\n")
+    assert main(["plan", s, "--quiet", "--time-limit", "20"]) == 0, capsys.readouterr().err  # was a shapely ValueError
+
+
+def test_fence_ceiling_without_obstacles_is_refused(tmp_path, capsys) -> None:  # noqa: ANN001
+    _fails(capsys, ["plan", _scenario(tmp_path), "--quiet", "--fence-ceiling-m", "-5"], 2, "--fence-ceiling-m",
+           "--obstacles")
+
+
+def test_plan_upload_checks_the_set_params_file_before_writing(tmp_path, capsys) -> None:  # noqa: ANN001
+    s = _scenario(tmp_path)
+    _fails(capsys, ["plan", s, "--quiet", "--json", tmp_path / "o.json", "--upload", "udpout:127.0.0.1:9",
+                    "--set-params", tmp_path / "none.parm"], 2, "none.parm", "no such parameter file")
+    _only(tmp_path, "s.toml")
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--scenario", "{s}"], ("is a scenario file already",)),
+    (["--seeds", str(10 ** 12)], ("--seeds", "1..")),
+])
+def test_sweep_refuses_before_planning(tmp_path, capsys, argv, words) -> None:  # noqa: ANN001
+    s = _scenario(tmp_path)
+    _fails(capsys, ["sweep", s, "--out", tmp_path / "out", "--quiet", *[a.format(s=s) for a in argv]], 2, *words)
+    _only(tmp_path, "s.toml")
