@@ -28,18 +28,20 @@ def _turn(v0, n_brake, brake_m_s2, n_turn, lateral_m_s2):
 
 
 def test_a_turn_at_the_cruise_speed_is_flyable_and_needs_what_the_plan_needs():
-    traj = _turn(14.0, 0, 0.0, 60, 2.0)
+    traj = _turn(14.0, 0, 0.0, 60, 1.8)
     d = turn_demand(traj, cruise_m_s=14.0, roll_limit_deg=16.0, clmb_max_m_s=4.0)
     assert d.flyable
-    assert abs(d.lateral_m_s2 - 2.0) < 0.1
+    assert abs(d.lateral_m_s2 - 1.8) < 0.1
     assert abs(d.flown_speed_m_s - d.plan_speed_m_s) < 0.05
     assert d.brake_m_s2 < 0.05
-    assert math.isclose(d.bank_limit_m_s2, G_M_S2 * math.tan(math.radians(16.0)))
+    # what the weakest airframe measured (ArduPlane SITL's plane) holds at the limit: 0.7 g tan
+    assert math.isclose(d.bank_limit_m_s2, 0.7 * G_M_S2 * math.tan(math.radians(16.0)))
+    assert not turn_demand(_turn(14.0, 0, 0.0, 60, 2.2), 14.0, 16.0, 4.0).flyable
 
 
 def test_a_plan_braking_into_its_turn_is_flown_faster_than_planned():
-    # 18 → 12 m/s in 3 s (2 m/s²), then a 2 m/s² turn: TECS slows by at most 0.5 g TECS_SINK_MIN / V (~0.55 m/s²)
-    traj = _turn(18.0, 20, 2.0, 60, 2.0)
+    # 18 → 12 m/s in 3 s (2 m/s²), then a 1.8 m/s² turn: TECS slows by at most 0.5 g TECS_SINK_MIN / V (~0.55 m/s²)
+    traj = _turn(18.0, 20, 2.0, 60, 1.8)
     d = turn_demand(traj, cruise_m_s=12.0, roll_limit_deg=16.0, clmb_max_m_s=4.0)
     assert abs(d.plan_speed_m_s - 12.0) < 0.1
     v, dt_brake = 18.0, 0.0
@@ -47,7 +49,7 @@ def test_a_plan_braking_into_its_turn_is_flown_faster_than_planned():
         v -= 0.5 * G_M_S2 * 2.0 / v * DT
         dt_brake += DT
     assert abs(d.flown_speed_m_s - v) < 0.2 and d.flown_speed_m_s > 15.5
-    assert abs(d.lateral_m_s2 - 2.0 * (d.flown_speed_m_s / 12.0) ** 2) < 0.1
+    assert abs(d.lateral_m_s2 - 1.8 * (d.flown_speed_m_s / 12.0) ** 2) < 0.1
     assert not d.flyable and abs(d.brake_m_s2 - 2.0) < 0.01
     assert "flies wide" in d.note() and f"{d.lateral_m_s2:.1f}" in d.note()
     # a TECS allowed to slow faster (a larger TECS_SINK_MIN) would have caught the plan up
