@@ -32,6 +32,7 @@ from mavplan.plan import envelope as env
 from mavplan.plan import search as branch
 from mavplan.plan.bounds import StepBounds, box_bounds, forward_bounds, initial_state, segment_face
 from mavplan.plan.layout import FACES, AxesLayout, Rows
+from mavplan.plan.loose import loose
 from mavplan.plan.model import dynamics_rows, new_highs
 from mavplan.plan.verify import along_track_m_s2
 
@@ -235,19 +236,16 @@ def polish(scenario: Scenario, acc: np.ndarray, K: int, base: StepBounds, deadli
 FREE_SHARE = 0.45
 """With an along-track limit, the share of the time the search without it may use (its lower bound bounds the
 problem with the limit, its plan and arrival step start the scan) ..."""
-SCAN_END = 0.92
-"""... the share of the time after which the scan over arrival steps stops ..."""
-SCAN_END_NO_PLAN = 0.7
-"""... or, while it has no plan yet, after which the exact sector search gets the rest."""
+SCAN_END, SCAN_END_NO_PLAN = 0.92, 0.7
+"""... the shares of the time after which the scan over arrival steps stops (while it has no plan: the second,
+after which the exact sector search gets the rest)."""
 SCAN_STRIDE = 8
 """First stride (steps) of the scan over arrival steps around the best one so far; halved when neither
 neighbour at that stride is cheaper."""
-ALONE_S = 0.4
-"""Each arrival step's own search (the relaxed problem, ``mavplan.plan.envelope.relaxed``) runs at most this long
-..."""
-POLISH_S = 1.2
-"""... and each polish of a plan (a homotopy that needs longer rarely ends cheap)."""
-
+ALONE_S, POLISH_S = 0.4, 1.2
+"""Each arrival step's own search (a relaxation) runs at most the first long, each polish of a plan the second (a
+homotopy that needs longer rarely ends cheap)."""
+LOOSE_S = 5.0  # the longest search of ``plan.loose`` for the scan's first plan when the sector search has none
 
 SINK_RELAXED_SHARE = 0.6
 """With a speed-dependent sink limit, the share of the time the relaxation without the line may use first ..."""
@@ -362,17 +360,16 @@ def _sink_restricted_search(scenario: Scenario, steps: tuple[int, ...], time_lim
 
 class _Scan:
     """Corridor plans at several arrival steps K, the cheapest kept: the arrival step of the plan without the
-    limit, the step its path reaches at the start speed and the one halfway (a plan that cannot brake as that
-    plan does often arrives sooner), then a local search over K around the cheapest.
-
-    At each K the start plans are the best plans arriving at K of the relaxed problem (the limit kept only as
-    the speed profile it implies, ``mavplan.plan.envelope.relaxed``) and, when it has none, of the problem without
-    the limit.  When the relaxed search proves that nothing arriving at K costs less than the best plan so far,
-    K is skipped (a relaxation: nothing is lost)."""
+    limit (or of ``plan.loose``), the step its path reaches at the start speed and the one halfway, then a local
+    search over K around the cheapest.  At each K the start plan is the best plan arriving at K of the relaxed
+    problem (the limit kept as the speed profile it implies, ``envelope.relaxed``), else of the problem without
+    the limit, else of ``plan.loose``; when a relaxation proves that nothing arriving at K costs less than the best
+    plan so far, K is skipped (nothing is lost)."""
 
     def __init__(self, scenario: Scenario, free_sc: Scenario, steps: tuple[int, ...], kw: dict,
                  stop_no_plan: float, stop: float) -> None:
         self.scenario, self.free_sc, self.relaxed_sc = scenario, free_sc, env.relaxed(scenario)
+        self.loose_sc, self.sectors_idle = loose(scenario), 0
         self.steps = set(steps)
         self.kw = {k: v for k, v in kw.items() if k in ("rel_gap", "segments", "arc_cuts")}
         self.segments = kw.get("segments", frozenset())
@@ -389,11 +386,16 @@ class _Scan:
 
     def run(self, free: branch.SearchResult) -> tuple[float, int, np.ndarray] | None:
         """The cheapest (cost, K, acc (N, 3)) found, or None."""
-        if free.acc is None:
-            return None
-        centre = int(free.arrival_step)
-        self.try_step(centre, free.acc)
-        pos, vel = integrate(self.scenario, free.acc)  # the step the plan's path reaches at the start speed
+        seed = free
+        if free.acc is None:   # no plan of the sector search yet: one of the loosest relaxation (plan.loose)
+            left = max(min(LOOSE_S, self.deadline() - time.monotonic()), 0.0)
+            seed = branch.search(self.loose_sc, tuple(sorted(self.steps)), left, **self.kw)
+            self.nodes += seed.nodes
+            if seed.acc is None:
+                return None
+        centre = int(seed.arrival_step)
+        self.try_step(centre, seed.acc)
+        pos, vel = integrate(self.scenario, seed.acc)  # the step the plan's path reaches at the start speed
         length = float(np.sum(np.hypot(*np.diff(pos[:centre + 1, :2], axis=0).T)))
         k_est = length / max(float(np.hypot(*vel[0, :2])), 1e-6) / self.scenario.planner.dt_s
         for f in (1.0, 0.5):
@@ -415,12 +417,15 @@ class _Scan:
             return
         self.tried[K] = math.inf
         starts = []
-        for sc in (self.relaxed_sc, self.free_sc):
+        for sc in (self.relaxed_sc, self.free_sc, self.loose_sc):   # relaxations, the loosest last
             left = self.deadline() - time.monotonic()
             if left <= 0:
                 return
+            if sc is not self.loose_sc and self.sectors_idle >= 2:
+                continue   # the sector searches had no plan at two steps: the loosest relaxation only
             alone = branch.search(sc, (K,), min(ALONE_S, left), **self.kw)
             self.nodes += alone.nodes
+            self.sectors_idle += sc is not self.loose_sc and alone.acc is None and not alone.proven
             if alone.proven and (alone.acc is None or (self.best is not None and alone.lower_bound >= self.best[0])):
                 return  # nothing arriving at K is cheaper than the best plan
             if alone.acc is not None:
