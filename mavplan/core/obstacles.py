@@ -52,10 +52,19 @@ def check_name(value: Any, where: str, *, required: bool = False) -> str:
     return value
 
 
+def _shown(v: Any) -> str:
+    """A bad value for a one-line message: a string quoted (a newline in it stays ``\\n``), at most 40 characters."""
+    try:
+        text = repr(v) if isinstance(v, str) else str(v)  # str() of a huge int: its digits, no OverflowError
+    except ValueError:  # more digits than Python prints
+        text = "an integer of over 4300 digits"
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
 def _number(v: Any, where: str) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v) if isinstance(v, float)
                                                                                    or abs(v) < 1e308 else math.inf):
-        raise InputError(f"{where}: expected a finite number, got {str(v)[:40]}")  # a huge int: no OverflowError
+        raise InputError(f"{where}: expected a finite number, got {_shown(v)}")  # a huge int: no OverflowError
     return float(v)
 
 
@@ -68,6 +77,8 @@ def _pairs(v: Any, where: str) -> list[tuple[float, float]]:
 def latlon_to_xy(origin: Origin, lat_lon_deg: Iterable[tuple[float, float]], where: str) -> list[tuple[float, float]]:
     """WGS84 [lat, lon] pairs → ENU (x east, y north) metres about ``origin`` at the origin's altitude."""
     ll = np.asarray(list(lat_lon_deg), float).reshape(-1, 2)
+    if not np.all(np.isfinite(ll)):
+        raise InputError(f"{where}: latitude and longitude must be finite numbers")
     if np.any(np.abs(ll[:, 0]) > 90.0) or np.any(np.abs(ll[:, 1]) > 180.0):
         raise InputError(f"{where}: latitude must be within [-90, 90] and longitude within [-180, 180]")
     enu = geodetic_to_enu(origin, ll[:, 0], ll[:, 1], np.full(len(ll), origin.alt_amsl_m))

@@ -106,7 +106,9 @@ def geojson_obstacles(doc: Any, origin: Origin, source: str) -> tuple[Solid, ...
         geom = feat.get("geometry")
         gtype = geom.get("type") if isinstance(geom, dict) else None
         if gtype not in ("Polygon", "MultiPolygon"):
-            raise InputError(f"{where}: geometry {gtype or 'missing'}; only Polygon and MultiPolygon are obstacles")
+            plain = isinstance(gtype, str) and gtype.isidentifier()  # a name with a newline stays one line
+            shown = gtype if plain else repr(gtype)[:40] if gtype else "missing"
+            raise InputError(f"{where}: geometry {shown}; only Polygon and MultiPolygon are obstacles")
         props = feat.get("properties") or {}
         if not isinstance(props, dict):
             raise InputError(f"{where}: properties must be an object")
