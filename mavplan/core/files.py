@@ -77,7 +77,8 @@ def read_json(path: str | Path, what: str) -> Any:
 
 def check_writable(path: str | Path, force: bool) -> Path:
     """Refuse an output that exists without ``force``, is a folder, a symbolic link or not a regular file
-    (``/dev/null``, ``/dev/stdout``: the rename would replace the node or the link), or cannot be created; returns it as a Path.
+    (``/dev/null``, ``/dev/stdout``: the rename would replace the node or the link), or cannot be created;
+    returns it as a Path.
 
     A missing folder is fine when it can be created (``OutputSet.commit`` creates it): the nearest
     existing ancestor must be a writable folder.

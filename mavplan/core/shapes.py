@@ -254,7 +254,7 @@ def _points(pts, where: str, what: str) -> XY:  # noqa: ANN001 - a sequence of (
             raise InputError(f"{where}: {what} holds a non-finite point {[x, y]}")
         if max(abs(x), abs(y)) > COORD_LIMIT_M:
             raise InputError(f"{where}: {what} holds the point {[x, y]}, beyond ±{COORD_LIMIT_M:g} m (a typo?)")
-        if not out or math.dist((x, y), out[-1]) > _SAME_POINT_M:  # within 1 µm: one point (a sliver edge broke the pieces)
+        if not out or math.dist((x, y), out[-1]) > _SAME_POINT_M:  # within 1 µm: one point, no sliver edge
             out.append((x, y))
     if len(out) > 1 and math.dist(out[0], out[-1]) <= _SAME_POINT_M:
         out.pop()  # a closed ring (GeoJSON, QGC) repeats its first point
