@@ -267,3 +267,27 @@ def test_sweep_refuses_before_planning(tmp_path, capsys, argv, words) -> None:  
     s = _scenario(tmp_path)
     _fails(capsys, ["sweep", s, "--out", tmp_path / "out", "--quiet", *[a.format(s=s) for a in argv]], 2, *words)
     _only(tmp_path, "s.toml")
+
+
+# ------------------------------------------------------------------ round 3 (in-process fuzzing): values with newlines
+
+def test_a_string_with_a_newline_where_a_number_belongs_is_quoted_on_one_line(tmp_path, capsys) -> None:  # noqa: ANN001
+    s = _scenario(tmp_path, SCEN + '[[obstacles]]\ncenter_m = [70.0, -40.0]\nradius_m = "5\\n6"\nz_max_m = 30.0\n')
+    line = _fails(capsys, ["plan", s, "--quiet"], 2, "obstacles[1].radius_m", "expected a finite number")
+    assert "'5\\n6'" in line
+
+
+def test_a_geometry_type_with_a_newline_is_quoted_on_one_line(tmp_path, capsys) -> None:  # noqa: ANN001
+    geo = tmp_path / "city.geojson"
+    geo.write_text(json.dumps({"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": {"height_m": 5}, "geometry": {"type": "Poly\ngon", "coordinates": []}}]}))
+    _fails(capsys, ["plan", _scenario(tmp_path), "--quiet", "--obstacles", geo], 2, "feature 0", "only Polygon")
+
+
+def test_a_nan_map_coordinate_is_refused_without_a_shapely_warning(tmp_path, capsys) -> None:  # noqa: ANN001
+    geo = tmp_path / "city.geojson"
+    geo.write_text('{"type": "FeatureCollection", "features": [{"type": "Feature", "properties": {"height_m": 5}, '
+                   '"geometry": {"type": "MultiPolygon", "coordinates": [[[[8.5466, 47.3985], [8.5467, 47.3985], '
+                   '[8.5467, 47.3986], [8.5466, 47.3985]]], [[[NaN, 47.3985], [8.5471, 47.3985], [8.5471, 47.3986], '
+                   '[8.5470, 47.3985]]]]}}]}')
+    _fails(capsys, ["plan", _scenario(tmp_path), "--quiet", "--obstacles", geo], 2, "feature 0 part 1", "finite")
