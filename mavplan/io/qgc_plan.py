@@ -345,7 +345,8 @@ def read_qgc_plan(path: str | Path, autopilot: str | None = None) -> QgcPlan:
         where = f"{src}: mission.items[{k}]"
         kind = _field(raw, "type", where, str)
         if kind != "SimpleItem":
-            raise InputError(f"{where}: {kind[:40]} items (surveys, patterns) are not supported; only SimpleItem")
+            shown = kind[:40] if kind.isidentifier() else repr(kind[:40])  # a type holding a newline: one line still
+            raise InputError(f"{where}: {shown} items (surveys, patterns) are not supported; only SimpleItem")
         params = _field(raw, "params", where, list)
         if len(params) != 7:
             raise InputError(f"{where}.params: expected 7 values, got {len(params)}")
