@@ -291,3 +291,13 @@ def test_a_nan_map_coordinate_is_refused_without_a_shapely_warning(tmp_path, cap
                    '[8.5467, 47.3986], [8.5466, 47.3985]]], [[[NaN, 47.3985], [8.5471, 47.3985], [8.5471, 47.3986], '
                    '[8.5470, 47.3985]]]]}}]}')
     _fails(capsys, ["plan", _scenario(tmp_path), "--quiet", "--obstacles", geo], 2, "feature 0 part 1", "finite")
+
+
+def test_a_qgc_item_type_with_a_newline_is_quoted_on_one_line(tmp_path, capsys) -> None:  # noqa: ANN001
+    plan = tmp_path / "m.plan"
+    plan.write_text(json.dumps({"fileType": "Plan", "version": 1, "groundStation": "QGroundControl", "mission": {
+        "version": 2, "firmwareType": 3, "vehicleType": 1, "cruiseSpeed": 15, "hoverSpeed": 5,
+        "plannedHomePosition": [47.397742, 8.545594, 488.0],
+        "items": [{"type": "Complex\nItem", "complexItemType": "survey"}]},
+        "geoFence": {"version": 2, "polygons": [], "circles": []}, "rallyPoints": {"version": 2, "points": []}}))
+    _fails(capsys, ["upload", plan, "--to", "udpout:127.0.0.1:9"], 2, "mission.items[0]", "'Complex\\nItem'")
