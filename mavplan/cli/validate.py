@@ -19,7 +19,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from mavplan.core.files import OutputSet
+from mavplan.core.geodesy import geodetic_to_enu
 from mavplan.core.scenario import load_scenario
 from mavplan.errors import InputError, ValidationFailed
 from mavplan.flight.fly import fly_mission
@@ -81,7 +84,24 @@ def _load(args: argparse.Namespace) -> tuple[Any, Any, Any]:
         scenario = load_scenario(args.scenario) if args.scenario else planned_for
         return scenario, mission, traj
     scenario = load_scenario(args.scenario)
-    return scenario, read_mission(path), None
+    mission = read_mission(path)
+    _check_home(path, mission, scenario)
+    return scenario, mission, None
+
+
+HOME_FAR_M = 1000.0
+"""A mission file whose home is farther than this from the scenario's origin was made for another scenario."""
+
+
+def _check_home(path: Path, mission: Any, scenario: Any) -> None:
+    """Refuse a mission file whose home is far from ``--scenario``'s origin: its waypoints would be flown in the
+    wrong place among the scenario's obstacles (a wrong --scenario gave a FAIL verdict, exit 8)."""
+    o = scenario.origin
+    far = float(np.linalg.norm(geodetic_to_enu(o, np.array([mission.home_lat_deg]), np.array([mission.home_lon_deg]),
+                                               np.array([o.alt_amsl_m]))[0]))  # the straight line, through the Earth
+    if far > HOME_FAR_M:
+        raise InputError(f"{path}: its home ({mission.home_lat_deg:.6f}, {mission.home_lon_deg:.6f}) is "
+                         f"{far / 1000:.1f} km from the origin of {scenario.source}; is --scenario the right file?")
 
 
 def _built(args: argparse.Namespace, build: Any) -> Any:
