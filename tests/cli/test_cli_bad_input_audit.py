@@ -301,3 +301,12 @@ def test_a_qgc_item_type_with_a_newline_is_quoted_on_one_line(tmp_path, capsys) 
         "items": [{"type": "Complex\nItem", "complexItemType": "survey"}]},
         "geoFence": {"version": 2, "polygons": [], "circles": []}, "rallyPoints": {"version": 2, "points": []}}))
     _fails(capsys, ["upload", plan, "--to", "udpout:127.0.0.1:9"], 2, "mission.items[0]", "'Complex\\nItem'")
+
+
+def test_validate_refuses_a_mission_file_made_for_another_place(tmp_path, capsys) -> None:  # noqa: ANN001
+    wp = tmp_path / "far.waypoints"  # home at ArduPilot's CMAC, the scenario's origin in Zurich
+    wp.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t-35.363261\t149.165230\t584\t1\n"
+                  "1\t0\t3\t16\t0\t5\t0\t0\t-35.3632\t149.1660\t20\t1\n")
+    _fails(capsys, ["validate", wp, "--scenario", _scenario(tmp_path), "--quiet", "--report", tmp_path / "r.json"], 2,
+           "far.waypoints", "km from the origin", "--scenario")
+    _only(tmp_path, "far.waypoints", "s.toml")
