@@ -287,7 +287,8 @@ def search(scenario: Scenario, steps: tuple[int, ...], time_limit_s: float, **kw
         return replace(free, time_s=time.monotonic() - t0)
     if free.proven and free.acc is None:
         return free  # infeasible without the limit: infeasible with it
-    scan = _Scan(scenario, free_sc, steps, kw, t0 + SCAN_END_NO_PLAN * time_limit_s, t0 + SCAN_END * time_limit_s)
+    no_plan_end = SCAN_END if free.acc is None else SCAN_END_NO_PLAN   # the scan is then the only way to a plan
+    scan = _Scan(scenario, free_sc, steps, kw, t0 + no_plan_end * time_limit_s, t0 + SCAN_END * time_limit_s)
     best = scan.run(free)
     if best is not None:
         cost, K, acc = best
