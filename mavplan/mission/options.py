@@ -23,6 +23,10 @@ height changes under GLIDE_SLOPE_MIN, ArduPlane's height target jumps by a leg's
 ±1 m/s² at the waypoint rate, the lift's ripple put ±0.4 m/s² on a held turn, and the flown p99 read 2.5-2.9 m/s²
 on one axis against 2.5 (``bench/flyable_flight.py``).  Half-second legs halve both steps (p99 2.3-2.5)."""
 
+LOITER_RADIUS_MAX_M = 32767
+"""The largest loiter radius: ArduPlane's WP_LOITER_RAD is an int16 (a 1e12 m radius asked 745 GiB of rings)."""
+
+
 @dataclass(frozen=True)
 class MissionOptions:
     """How a trajectory becomes a mission.  ``None`` means "derive it from the plan".
@@ -89,6 +93,9 @@ class MissionOptions:
                 raise InputError(f"{name} must be a finite number >= 0, got {v}")
         if not self.land_glide_deg < 45:
             raise InputError(f"land_glide_deg must be below 45°, got {self.land_glide_deg}")
+        if self.loiter_radius_m is not None and not 1 <= self.loiter_radius_m <= LOITER_RADIUS_MAX_M:
+            raise InputError(f"loiter_radius_m must be within 1–{LOITER_RADIUS_MAX_M} m (ArduPlane's WP_LOITER_RAD is "
+                             f"an int16), got {self.loiter_radius_m:g}")
         if self.acceptance_radius_m is not None and not 1 <= self.acceptance_radius_m <= 255:
             raise InputError(f"acceptance_radius_m must be within 1–255 m (ArduPlane stores a byte), "
                              f"got {self.acceptance_radius_m}")

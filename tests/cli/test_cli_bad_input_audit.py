@@ -310,3 +310,11 @@ def test_validate_refuses_a_mission_file_made_for_another_place(tmp_path, capsys
     _fails(capsys, ["validate", wp, "--scenario", _scenario(tmp_path), "--quiet", "--report", tmp_path / "r.json"], 2,
            "far.waypoints", "km from the origin", "--scenario")
     _only(tmp_path, "far.waypoints", "s.toml")
+
+
+@pytest.mark.parametrize("radius", [0.5, 40000.0, 1e12])
+def test_a_loiter_radius_outside_what_arduplane_stores_is_refused(radius):
+    from mavplan.errors import InputError
+    from mavplan.mission.options import MissionOptions
+    with pytest.raises(InputError, match="loiter_radius_m must be within 1–32767 m"):
+        MissionOptions(loiter_radius_m=radius).check()

@@ -63,3 +63,4 @@ def test_a_blocked_long_lead_in_falls_back_to_400_m_and_a_blocked_short_one_is_r
 def test_a_point_mass_keeps_the_400_m_lead_in(paper_plan_of):
     scenario, _ = paper_plan_of(1)
     assert lead_in_length_m(scenario) == LEAD_IN_M
+
