@@ -26,7 +26,7 @@ from mavplan.mission.build import build_mission, load_saved_plan
 from mavplan.plan.solve import plan
 from mavplan.plot.sweep_plot import clearance_histograms, worst_tracks
 from mavplan.core.scenario import Scenario, load_scenario
-from mavplan.errors import InputError
+from mavplan.errors import InputError, MavplanError
 from mavplan.mission.items import Mission
 from mavplan.sweep import results as res
 from mavplan.sweep.draws import Range, draw_weather
@@ -126,8 +126,10 @@ def run_sweep(inputs: list[SweepInput], settings: SweepSettings, out: str | Path
         done = res.check_resumed(results.read(), expected, results.path)
     elif results.path.exists() and not force:
         raise InputError(f"{results.path}: already exists; --resume to continue that sweep, or --force to start again")
+    made = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
-    if not resume or not results.path.exists():
+    fresh = not resume or not results.path.exists()
+    if fresh:
         results.start()
     todo = [t for t in tasks if _key(t) not in done]
     if progress and done:
@@ -147,6 +149,12 @@ def run_sweep(inputs: list[SweepInput], settings: SweepSettings, out: str | Path
     except KeyboardInterrupt:
         print(f"sweep: interrupted; {len(done)} flights are kept in {results.path} (run again with --resume)",
               file=sys.stderr)
+        raise
+    except MavplanError:
+        if fresh and not done:   # e.g. a scheduler that cannot be reached: no half-made sweep is left behind
+            results.path.unlink(missing_ok=True)
+            if made and not any(out.iterdir()):
+                out.rmdir()
         raise
     wall = time.perf_counter() - t0
     all_rows = results.read()

@@ -318,3 +318,14 @@ def test_a_loiter_radius_outside_what_arduplane_stores_is_refused(radius):
     from mavplan.mission.options import MissionOptions
     with pytest.raises(InputError, match="loiter_radius_m must be within 1–32767 m"):
         MissionOptions(loiter_radius_m=radius).check()
+
+
+@pytest.mark.link
+def test_a_sweep_whose_scheduler_does_not_answer_leaves_no_output(tmp_path, capsys):
+    from mavplan.cli import main
+    out = tmp_path / "sweep-out"
+    code = main(["sweep", str(Path(__file__).resolve().parents[2] / "missions" / "paper-1.toml"), "--seeds", "2", "--out", str(out), "--scheduler",
+                 "tcp://127.0.0.1:9", "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "no Dask scheduler answers" in err[0]
+    assert not out.exists()   # neither a header-only flights.csv nor the folder made for it
