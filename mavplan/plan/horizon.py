@@ -85,6 +85,8 @@ from mavplan.plan.visibility import shortest_path
 
 GUIDE_SPACING_M = 50.0
 """Node spacing of the route's visibility graph (metres): a guide, not a reference length."""
+ROUTE_SHARE = 0.5
+"""The share of the receding plan's time its route may take (then the straight line guides the windows)."""
 GUIDE_MAX_NODES = 3000
 """Nodes per search round of the route's graph (its spacing doubles above)."""
 FLAT_ABOVE_M = 1.0
@@ -151,7 +153,7 @@ class Route:
         return float(self.cum_m[i] + t[i] * math.sqrt(ll[i]))
 
 
-def route(scenario: Scenario) -> Route | None:
+def route(scenario: Scenario, deadline: float | None = None) -> Route | None:
     """The route guiding the windows (module docstring): the visibility graph's shortest path, or, when that
     climbs or sinks faster than the vehicle can (``_too_steep``), the one within the height band of the start and
     the goal (the ceiling lowered to ``FLAT_ABOVE_M`` above the higher) when there is one; None when the graph has
@@ -164,9 +166,9 @@ def route(scenario: Scenario) -> Route | None:
     best = None
     for scn in (scenario, flat):
         try:
-            path = shortest_path(scn, spacing_m=GUIDE_SPACING_M, max_nodes=GUIDE_MAX_NODES)
-        except InputError:  # too many corners for the cap: the straight line (the windows go round what is on it)
-            return best or Route.through(np.vstack([start, goal]))
+            path = shortest_path(scn, spacing_m=GUIDE_SPACING_M, max_nodes=GUIDE_MAX_NODES, deadline=deadline)
+        except (InputError, TimeoutError):  # too many corners for the cap, or no time: the straight line (the
+            return best or Route.through(np.vstack([start, goal]))  # windows go round what is on it)
         if path is None:
             return best
         best = Route.through(path.points_m)
@@ -269,7 +271,7 @@ def receding_plan(scenario: Scenario, time_limit_s: float, progress: Progress | 
     deadline = t0 + time_limit_s
     pl = scenario.planner
     n, dt = pl.n_steps, pl.dt_s
-    guide = route(scenario)
+    guide = route(scenario, t0 + ROUTE_SHARE * time_limit_s)
     if guide is None:
         return None
     grown = Grown.of(scenario)

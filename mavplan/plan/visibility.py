@@ -59,6 +59,7 @@ along (each piece's interior is open); with a margin > 0 touching pieces overlap
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -338,12 +339,13 @@ def grown_pieces(scenario: Scenario) -> list[Prism]:
 
 
 def shortest_path(scenario: Scenario, spacing_m: float = DEFAULT_SPACING_M,
-                  max_nodes: int = DEFAULT_MAX_NODES) -> VisibilityPath | None:
+                  max_nodes: int = DEFAULT_MAX_NODES, deadline: float | None = None) -> VisibilityPath | None:
     """The shortest start→goal polyline of the 3-D visibility graph among the grown obstacles (module docstring).
 
     ``spacing_m``: node spacing along the pieces' edges (metres, > 0); ``max_nodes``: nodes per search round
     above which the spacing doubles.  None when the start or goal is inside a grown piece or the graph holds no
-    path (e.g. the goal walled in); ``InputError`` when even the corners alone exceed ``max_nodes``."""
+    path (e.g. the goal walled in); ``InputError`` when even the corners alone exceed ``max_nodes``.  ``TimeoutError`` past
+    ``deadline`` (``time.monotonic()``; a 2000-vertex polygon took 5.5 s in 13 rounds of spacing)."""
     if not spacing_m > 0:
         raise InputError(f"{scenario.source}: visibility spacing_m must be > 0, got {spacing_m!r}")
     pl = scenario.planner
@@ -357,6 +359,8 @@ def shortest_path(scenario: Scenario, spacing_m: float = DEFAULT_SPACING_M,
     heights = [float(start[2]), float(goal[2])] + [z for z in (pl.floor_z_m, pl.ceiling_z_m) if z is not None]
 
     def nodes_at(spacing: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if deadline is not None and time.monotonic() > deadline:
+            raise TimeoutError(f"{scenario.name}: no visibility path within its time")
         pts, faces, edges = graph_nodes(pieces, spacing, heights, pl.floor_z_m, pl.ceiling_z_m)
         out = ~pieces.inside(pts)
         return (np.vstack([start, goal, pts[out]]), np.concatenate([np.zeros((2, 3, 3)), faces[out]]),

@@ -164,3 +164,16 @@ def test_too_many_nodes_coarsen_the_spacing_and_the_bound_says_so() -> None:
     assert_clear(s, coarse)
     for path in (fine, coarse):  # not monotone in the spacing (where the nodes fall decides), both within bound
         assert over_m(10.0) - 1e-6 <= path.length_m <= over_m(10.0) + path.error_bound_m
+
+
+def test_past_its_deadline_the_path_search_stops_and_the_receding_route_is_the_straight_line() -> None:
+    import time
+
+    from mavplan.plan.horizon import route
+
+    s = scenario([wall(30.0, 200.0)])
+    with pytest.raises(TimeoutError):
+        shortest_path(s, deadline=time.monotonic() - 1.0)
+    guide = route(s, deadline=time.monotonic() - 1.0)
+    np.testing.assert_allclose(guide.points_m, np.vstack([s.start_pos_m, s.goal_pos_m]))
+    assert shortest_path(s, deadline=time.monotonic() + 60.0).bends > 0   # in time: round the wall
