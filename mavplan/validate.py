@@ -203,9 +203,9 @@ def path_accelerations(t_s: np.ndarray, vel_m_s: np.ndarray, window_s: float) ->
 
 def obstacle_names(scenario: Scenario) -> list[str]:
     """The name of each obstacle in a report's ``obstacles`` (boxes, then solids: ``Scenario.margin_of``'s
-    numbering): its own name, else ``obstacles[i]`` for box i or ``solids[s]`` for solid s."""
-    return [b.name or f"obstacles[{i}]" for i, b in enumerate(scenario.obstacles)] + \
-        [s.name or f"solids[{i}]" for i, s in enumerate(scenario.solids)]
+    numbering): its own name, else ``obstacles[i]`` with i its index in the file (``Scenario.place_of``)."""
+    shapes = list(scenario.obstacles) + list(scenario.solids)
+    return [o.name or scenario.place_of(b) for b, o in enumerate(shapes)]
 
 
 def _clearances(scenario: Scenario, pos: np.ndarray, t: np.ndarray, failures: list[str]

@@ -135,6 +135,15 @@ class Scenario:
     source: str = "<scenario>"
     solids: tuple[Solid, ...] = field(default_factory=tuple)
     """Polygon and cylinder obstacles (``mavplan.core.obstacles``), each grown by ``solid_margin_of``."""
+    places: tuple[int, ...] = field(default=(), compare=False)
+    """Where each obstacle (boxes first, then solids, as ``margin_of`` numbers them) stands in the file's
+    ``[[obstacles]]`` array, for messages (``place_of``); empty for a scenario not read from a file."""
+
+    def place_of(self, b: int) -> str:
+        """``obstacles[i]``: obstacle ``b`` (numbered as in ``margin_of``) as the file numbers it (its index in the
+        file's ``[[obstacles]]``), or ``b`` itself when the scenario's obstacles are not the file's."""
+        ok = len(self.places) == len(self.obstacles) + len(self.solids)
+        return f"obstacles[{self.places[b] if ok else b}]"
 
     def margin_of(self, b: int) -> float:
         """The safety margin of obstacle ``b`` (boxes first, then solid s as ``len(obstacles) + s``, as
@@ -336,11 +345,14 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
         raise ck.fail("obstacles", "expected an array of tables [[obstacles]]")
     boxes = []
     solids: list[tuple[str, Solid]] = []
+    box_at, solid_at = [], []   # the file's index of each box and each solid (``Scenario.places``)
     for i, rb in enumerate(raw_boxes):
         where = f"obstacles[{i}]"
         if is_solid_table(rb):  # a polygon or a cylinder
             solids.append((where, parse_solid(rb, where, origin, source)))
+            solid_at.append(i)
             continue
+        box_at.append(i)
         rb = ck.keys(rb, where, *_BOX_KEYS)
         lo = ck.vec3(rb["min_m"], f"{where}.min_m")
         hi = ck.vec3(rb["max_m"], f"{where}.max_m")
@@ -363,7 +375,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
             raise ck.fail(label, f"height {pt[2]} m is below planner.floor_z_m {floor} m")
         if ceiling is not None and pt[2] > ceiling:
             raise ck.fail(label, f"height {pt[2]} m is above planner.ceiling_z_m {ceiling} m")
-        for i, b in enumerate(boxes):
+        for i, b in zip(box_at, boxes):
             if b.inflated(planner.safety_margin_m if b.margin_m is None else b.margin_m).contains(pt):
                 raise ck.fail(label, f"{list(pt)} is inside obstacles[{i}] grown by the safety margin")
 
@@ -379,6 +391,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
         obstacles=tuple(boxes),
         source=source,
         solids=tuple(s for _, s in solids),
+        places=tuple(box_at + solid_at),
     )
 
 

@@ -48,7 +48,7 @@ def leg_hit(a: np.ndarray, b: np.ndarray, boxes: tuple[Box, ...], tol_m: float =
 def box_label(scenario: Scenario, index: int) -> str:
     """``obstacles[i] (name)``: how messages name a box."""
     name = scenario.obstacles[index].name
-    return f"obstacles[{index}]" + (f" ({name})" if name else "")
+    return scenario.place_of(index) + (f" ({name})" if name else "")
 
 def ring_conflict(center: np.ndarray, r: float, z: float, boxes: tuple[Box, ...], disc: bool) -> int | None:
     """Index of the first box a horizontal circle (with ``disc``: the whole disc) of radius r at height z meets."""
@@ -85,7 +85,7 @@ def grown_pieces(scenario: Scenario) -> tuple[tuple[str, Prism], ...]:
 def solid_label(scenario: Scenario, s: int) -> str:
     """``obstacles[i] (name)`` for solid ``s``, numbered after the boxes (as ``mavplan.plan.verify`` does)."""
     name = scenario.solids[s].name
-    return f"obstacles[{len(scenario.obstacles) + s}]" + (f" ({name})" if name else "")
+    return scenario.place_of(len(scenario.obstacles) + s) + (f" ({name})" if name else "")
 
 
 def solid_hit(a: np.ndarray, b: np.ndarray, pieces: tuple[tuple[str, Prism], ...],

@@ -54,7 +54,7 @@ def plot_flight(scenario: Scenario, mission: Mission, traj: Trajectory | None, l
         for grow, style in ((0.0, real), (d, grown)):
             ax_top.add_patch(Rectangle((b.min_m[0] - grow, b.min_m[1] - grow), b.max_m[0] - b.min_m[0] + 2 * grow,
                                        b.max_m[1] - b.min_m[1] + 2 * grow, **style))
-        ax_top.annotate(f"{b.name or f'obstacles[{i}]'} (top {b.max_m[2]:g} m)", (b.min_m[0], b.max_m[1]), fontsize=7)
+        ax_top.annotate(f"{b.name or scenario.place_of(i)} (top {b.max_m[2]:g} m)", (b.min_m[0], b.max_m[1]), fontsize=7)
     for s in scenario.solids:
         if hasattr(s, "radius_m"):
             patch = Circle(s.center_m, s.radius_m, facecolor="0.6", edgecolor="k", alpha=0.6)

@@ -60,14 +60,14 @@ def _rect(lo: Any, hi: Any) -> np.ndarray:
 
 def _outlines(scenario: Scenario) -> list[_Outline]:
     """Every obstacle of ``scenario`` as an outline: the boxes, then the polygon prisms and cylinders."""
-    out = [_Outline(box.name or f"obstacles[{b}]", _rect(box.min_m, box.max_m), (box.min_m[2], box.max_m[2]),
+    out = [_Outline(box.name or scenario.place_of(b), _rect(box.min_m, box.max_m), (box.min_m[2], box.max_m[2]),
                     _rect(grown.min_m, grown.max_m), (grown.min_m[2], grown.max_m[2]))
            for b, (box, grown) in enumerate(zip(scenario.obstacles, scenario.inflated_obstacles))]
     for s, solid in enumerate(scenario.solids):
         m = scenario.solid_margin_of(s)
         foot = unary_union([Polygon(p.xy_m) for p in solid.pieces])
         grown = foot.buffer(m, join_style=2)  # faces moved out by m, corners mitred (as Prism.inflated)
-        out.append(_Outline(solid.name or f"obstacles[{len(scenario.obstacles) + s}]",
+        out.append(_Outline(solid.name or scenario.place_of(len(scenario.obstacles) + s),
                             np.asarray(foot.exterior.coords), (solid.z_min_m, solid.z_max_m),
                             np.asarray(grown.exterior.coords), (solid.z_min_m - m, solid.z_max_m + m)))
     return out
