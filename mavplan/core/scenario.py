@@ -1,10 +1,8 @@
 """Scenario files: ``Box``, ``Vehicle``, ``Scenario`` in SI units, loaded from TOML and validated.
 
-A scenario is everything the planner needs: the geodetic origin of the local ENU frame (x east, y north,
-z up, metres), the vehicle's limits, the start state, the goal, the planner settings and the obstacles
-(axis-aligned boxes).  ``load_scenario`` reads a file; ``scenario_from_dict`` checks a parsed mapping
-(it is also how a saved ``plan.json`` carries its scenario).  Every problem raises ``InputError`` with a
-one-line message naming the file and the field.
+A scenario: the ENU frame's geodetic origin, the vehicle's limits, the start, the goal, the planner settings and
+the obstacles (boxes, polygon prisms, cylinders).  ``load_scenario`` reads a file, ``scenario_from_dict`` checks a
+mapping (a ``plan.json``'s scenario); every problem is an ``InputError`` naming the file and the field.
 """
 
 from __future__ import annotations
@@ -18,7 +16,7 @@ from typing import Any
 from mavplan.errors import EnvelopeError, InputError
 from mavplan.core.aircraft import AIRCRAFT, G_M_S2
 from mavplan.core.files import read_text
-from mavplan.core.geodesy import Origin  # the ENU frame's origin lives with the ENU conversion; re-exported here
+from mavplan.core.geodesy import Origin  # re-exported here
 from mavplan.core.shapes import COORD_LIMIT_M
 from mavplan.core.obstacles import Solid, check_clear, check_name, is_solid_table, parse_solid, solid_to_dict
 
@@ -100,13 +98,9 @@ class Vehicle:
 
 @dataclass(frozen=True)
 class Planner:
-    """Planner settings.
-
-    ``n_steps`` is ``round(horizon_s / dt_s)``; the planned horizon is ``n_steps * dt_s``.
-    ``floor_z_m`` is the lowest allowed height (``None``: no floor), ``ceiling_z_m`` the highest.
-    ``predict_initial_state`` applies the paper's eq. (5): the state at step 0 is the known state
-    propagated by one step ``dt_s`` at constant velocity.
-    """
+    """Planner settings: ``n_steps`` = round(horizon_s / dt_s); ``floor_z_m`` the lowest height (``None``: no
+    floor), ``ceiling_z_m`` the highest; ``predict_initial_state``: the paper's eq. (5), step 0 is the known state
+    propagated by one ``dt_s`` at constant velocity."""
 
     horizon_s: float
     dt_s: float
@@ -135,15 +129,11 @@ class Scenario:
     source: str = "<scenario>"
     solids: tuple[Solid, ...] = field(default_factory=tuple)
     """Polygon and cylinder obstacles (``mavplan.core.obstacles``), each grown by ``solid_margin_of``."""
-    places: tuple[int, ...] = field(default=(), compare=False)
-    """Where each obstacle (boxes first, then solids, as ``margin_of`` numbers them) stands in the file's
-    ``[[obstacles]]`` array, for messages (``place_of``); empty for a scenario not read from a file."""
+    places: tuple[int, ...] = field(default=(), compare=False)  # file index of each obstacle (``place_of``)
 
     def place_of(self, b: int) -> str:
-        """``obstacles[i]``: obstacle ``b`` (numbered as in ``margin_of``) as the file numbers it (its index in the
-        file's ``[[obstacles]]``), or ``b`` itself when the scenario's obstacles are not the file's."""
-        ok = len(self.places) == len(self.obstacles) + len(self.solids)
-        return f"obstacles[{self.places[b] if ok else b}]"
+        """``obstacles[i]``, i the file's index of obstacle ``b`` (numbered as in ``margin_of``), else ``b``."""
+        return f"obstacles[{self.places[b] if len(self.places) == len(self.obstacles) + len(self.solids) else b}]"
 
     def margin_of(self, b: int) -> float:
         """The safety margin of obstacle ``b`` (boxes first, then solid s as ``len(obstacles) + s``, as

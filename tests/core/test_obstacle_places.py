@@ -55,4 +55,5 @@ def test_unnamed_obstacles_are_named_by_their_index_in_the_file(tmp_path):
     grown = s.with_margins({1: 4.0})   # a changed margin keeps the places
     assert box_label(grown, 1) == "obstacles[3]"
     again = scenario_from_dict(s.to_dict())   # a plan.json holds the boxes first: its own places
-    assert again.obstacles == s.obstacles and obstacle_names(again) == ["shed", "obstacles[1]", "obstacles[2]", "obstacles[3]"]
+    assert again.obstacles == s.obstacles
+    assert obstacle_names(again) == ["shed", "obstacles[1]", "obstacles[2]", "obstacles[3]"]
