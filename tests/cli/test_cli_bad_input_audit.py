@@ -10,27 +10,10 @@ from pathlib import Path
 
 import pytest
 
+from cli.test_cli_obstacles import SCEN as BASE  # noqa: E402  (tests/ is on sys.path under pytest)
 from mavplan.cli import main
 
-SCEN = """name = "base"
-[origin]
-lat_deg = 47.397742
-lon_deg = 8.545594
-alt_amsl_m = 488.0
-[vehicle]
-v_max_m_s = 20.0
-a_max_m_s2 = [3.0, 3.0, 2.0]
-[start]
-pos_m = [-40.0, 15.0, 10.0]
-vel_m_s = [12.0, 0.0, 0.0]
-[goal]
-pos_m = [110.0, 15.0, 10.0]
-[planner]
-horizon_s = 14.0
-dt_s = 1.0
-safety_margin_m = 2.0
-ceiling_z_m = 50.0
-[[obstacles]]
+SCEN = BASE + """[[obstacles]]
 name = "b"
 min_m = [20.0, 0.0, 0.0]
 max_m = [40.0, 30.0, 30.0]
