@@ -4,9 +4,9 @@ The fixed-wing envelope of ``Vehicle`` (``airspeed_min_m_s`` … ``bank_max_deg`
 limits, as linear pieces that never allow more than the vehicle may do:
 
 - **Climb and sink**: bounds on v_z, [−min(V_max, sink), min(V_max, climb)].
-- **Maximum speed** |v_xy| ≤ V_h and **bank** |a_xy| ≤ A (g·tan(bank_max), within what the weakest airframe
-  turns at ROLL_LIMIT_DEG, rolled into from the start: ``mavplan.core.turning``; ``Limits.accel_xy``): the
-  regular ``POLYGON_SIDES``-gon *inscribed* in each circle, as rows |u_j·v| ≤ V_h·cos(π/P) for the P/2 directions u_j = (cos 2πj/P, sin 2πj/P).
+- **Maximum speed** |v_xy| ≤ V_h and **bank** |a_xy| ≤ A (g·tan(bank_max), within the weakest airframe's turn at
+  ROLL_LIMIT_DEG, rolled into from the start: ``core.turning``, ``Limits.accel_xy``): the regular ``POLYGON_SIDES``-gon
+  *inscribed* in each circle, as rows |u_j·v| ≤ V_h·cos(π/P) for the P/2 directions u_j = (cos 2πj/P, sin 2πj/P).
   It is inside the circle, so no limit is exceeded; it gives away at most 1 − cos(π/P) = 0.48 % (P = 32) of the
   limit, in the directions halfway between two vertices.  Rows that the per-axis box already implies are left out.
 - **Minimum speed** |v_xy| ≥ V_min (non-convex): the horizontal velocity lies outside the regular
