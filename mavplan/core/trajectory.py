@@ -99,6 +99,10 @@ class Trajectory:
             raise InputError(f"{source}: trajectory arrays have inconsistent shapes (t_s {t.shape}, pos_m "
                              f"{pos.shape}, vel_m_s {vel.shape}, acc_m_s2 {acc.shape}; expected N+1, N+1x3, "
                              f"N+1x3, Nx3)")
+        if n and not np.all(np.diff(t) > 0):   # reversed or repeated times divided by zero in the mission stage
+            k = int(np.argmax(np.diff(t) <= 0))
+            raise InputError(f"{source}: t_s must increase from step to step; t_s[{k + 1}] = {t[k + 1]:g} s is not "
+                             f"after t_s[{k}] = {t[k]:g} s")
         arrival = _get(d, "arrival_step", source)
         if isinstance(arrival, bool) or not isinstance(arrival, int):  # int() would make 1.5 into step 1
             raise InputError(f"{source}: arrival_step must be a whole step number, got {str(arrival)[:40]}")
@@ -111,8 +115,16 @@ class Trajectory:
             raise InputError(f"{source}: status must be one of {', '.join(STATUSES)}, got {str(status)[:40]!r}")
         return cls(t_s=t, pos_m=pos, vel_m_s=vel, acc_m_s2=acc, arrival_step=arrival, dt_s=dt,
                    objective=_scalar(d, "objective", source),
-                   mip_gap=float("nan") if gap is None else _scalar(d, "mip_gap", source),
+                   mip_gap=float("nan") if gap is None else _gap(d, source),
                    solve_time_s=_scalar(d, "solve_time_s", source), status=status)
+
+
+def _gap(d: dict[str, Any], source: str) -> float:
+    """``mip_gap``: a relative gap, ≥ 0 (a negative one claims a plan cheaper than its own lower bound)."""
+    gap = _scalar(d, "mip_gap", source)
+    if gap < -1e-6:   # (a rounding's -1e-12 is a gap of 0)
+        raise InputError(f"{source}: mip_gap must be >= 0 (a relative gap to a lower bound), got {gap:g}")
+    return max(gap, 0.0)
 
 
 def _get(d: dict[str, Any], key: str, source: str) -> Any:

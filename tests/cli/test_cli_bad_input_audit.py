@@ -312,3 +312,25 @@ def test_a_sweep_whose_scheduler_does_not_answer_leaves_no_output(tmp_path, caps
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "no Dask scheduler answers" in err[0]
     assert not out.exists()   # neither a header-only flights.csv nor the folder made for it
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda d: d["t_s"].reverse(), "t_s must increase from step to step"),
+    (lambda d: d["t_s"].__setitem__(2, d["t_s"][1]), "t_s[2] ="),
+    (lambda d: d.__setitem__("mip_gap", -1.0), "mip_gap must be >= 0"),
+])
+def test_a_plan_json_with_times_out_of_order_or_a_negative_gap_is_refused(tmp_path, capsys, edit, message):
+    from mavplan.cli import main
+    from mavplan.core.scenario import load_scenario
+    from mavplan.core.trajectory import plan_to_json
+    from mavplan.plan.solve import plan
+    root = Path(__file__).resolve().parents[2]
+    scenario = load_scenario(root / "missions" / "paper-3.toml")
+    d = json.loads(plan_to_json(scenario, plan(scenario, time_limit_s=20, quiet=True)))
+    edit(d)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(d))
+    out = tmp_path / "m.waypoints"
+    assert main(["export", str(path), "--waypoints", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0] and "bad.json" in err[0] and not out.exists()
